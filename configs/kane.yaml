@@ -1,0 +1,28 @@
+# Kane, Ryan & Banerjee (1987) spin-up beam: a uniform Euler-Bernoulli cantilever on a rigid hub.
+# Units SI. Section constants given directly (no laminate).
+beam:
+  length: 10.0         # L [m]
+  hub_radius: 0.0      # R0 [m]
+  clamp_angle: 0.0     # alpha [rad]
+  elements: 20         # number of finite elements [-]
+section:
+  type: direct         # section constants J_ij given directly (physics.md §3)
+  EA: 2.8e+7           # J11E [N]
+  EI: 1.4e+4           # J22E [N m^2]
+  GAs: .inf            # J11G [N]; inf = Euler-Bernoulli limit (no shear deformation)
+  rhoA: 1.2            # J11rho, mass per length [kg/m]
+  rhoI: 0.0            # J22rho, rotary inertia per length [kg m]; 0 = none
+  EI4: 0.0             # J33E [N m^4], quartic terms of the full model
+  GI: 0.0              # J22G [N m^2], quartic terms of the full model
+hub:
+  k_v: rigid           # [N/m]: dof v(0) removed
+  k_theta: rigid       # [N m/rad]: dof theta(0) removed
+damping:
+  zeta: [0.0, 0.0]     # undamped [-]
+model:
+  nonlinear: true      # geometrically non-linear strain energy
+  strain: full         # full (cubic + quartic terms) or cubic
+integrator:
+  dt: auto             # time step [s]: auto or a number > 0
+  rtol: 1.0e-8         # relative tolerance [-], in (0, 1)
+  max_iter: 8          # iterations per step [-], integer >= 1

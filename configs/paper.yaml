@@ -1,0 +1,27 @@
+# The paper's beam (Piovan & Sampaio; physics.md §0): the defaults of rotbeam_env.config.Config.
+# Every key is written out. Units SI. Override any key with a dotted item such as beam.length=2.5 (configs/README.md).
+beam:
+  length: 1.0          # L [m]
+  hub_radius: 0.2      # R0 [m] (L + R0 = 1.2 m, R0/L = 0.2)
+  clamp_angle: 0.1     # alpha [rad], counter-clockwise positive
+  elements: 20         # number of finite elements [-]
+section:
+  type: box            # thin-walled laminated box (physics.md §3)
+  width: 0.03          # b [m], mid-line, along y (in the plane of rotation)
+  height: 0.01         # h [m], mid-line, along z
+  wall: 0.002          # e [m], 4 plies x 0.5 mm
+  layup: [0, 0, 0, 0]  # ply angles [deg], inner to outer face; must be symmetric
+  material: AS4/3501   # ply material name, or a mapping {E1 [Pa], E2 [Pa], G12 [Pa], nu12 [-], rho [kg/m^3]}
+  shear_coefficient: energy   # kappa [-]: "energy" (thin-walled energy method, 0.6959 here) or a number > 0
+hub:
+  k_v: auto            # [N/m] on v(0): auto = 10^2 max K_ii (9.216e10 here, physics.md §7), rigid, or a number > 0
+  k_theta: auto        # [N m/rad] on theta(0): auto, rigid, or a number > 0
+damping:
+  zeta: [0.01, 0.01]   # Rayleigh modal damping ratios of the first two non-rotating modes [-], each in [0, 1)
+model:
+  nonlinear: true      # geometrically non-linear strain energy
+  strain: full         # full (cubic + quartic terms) or cubic (the paper's U_DR)
+integrator:
+  dt: auto             # time step [s]: auto or a number > 0
+  rtol: 1.0e-8         # relative tolerance [-], in (0, 1)
+  max_iter: 8          # iterations per step [-], integer >= 1

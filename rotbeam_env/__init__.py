@@ -1,0 +1,1 @@
+"""rotbeam_env: rotating nonlinear thin-walled composite beam (Piovan & Sampaio), batched."""

@@ -1,0 +1,210 @@
+"""The assembled finite-element model: M, K, G, load vectors, non-linear force and tangent (Eq. 28).
+
+    M q'' + (C_RD - psi' G) q' + (K - psi'^2 M - psi''/2 G) q + f_nl(q) = psi'^2 f_A - psi'' f_T
+
+(physics.md §6.6). Matrices live on the free dofs (u(0) = 0 removed; v(0), theta(0) too for a
+rigid hub). Shapes: S is 1 or the batch size when the section itself varies per sample; B is
+the batch of samples; n the number of free dofs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from . import assembly, element
+from .strain_energy import Constants, gradient, hessian, energy
+
+
+@dataclass(frozen=True, eq=False)
+class BeamModel:
+    """Deterministic part of the model; per-sample springs and clamping angle are arguments."""
+
+    n_elem: int
+    length: float  # L [m]
+    hub_radius: float  # R0 [m]
+    rigid_hub: bool
+    nonlinear: bool  # False: the paper's "linear formulation"
+    quartic: bool  # True for model.strain = full
+    euler_bernoulli: bool
+    free: np.ndarray  # (n,) global indices of the free dofs
+    M: np.ndarray  # (S, n, n) mass [kg]
+    K0: np.ndarray  # (S, n, n) elastic stiffness without hub springs [N/m]
+    G: np.ndarray  # (S, n, n) gyroscopic, skew [kg]
+    loads: element.LoadBasis  # each (S, n)
+    B: np.ndarray  # (S, n_q, 4, 6) strain operator
+    wq: np.ndarray  # (n_q,) quadrature weights on [0, 1]
+    constants: Constants  # each (S, 1, 1)
+    k_auto: float  # 10^2 max_i K_ii of the assembled elastic K (physics.md §7)
+    rhoA: np.ndarray  # (S,)
+    strain_map: np.ndarray  # (S, n, n_e*n_q*4): free dofs -> strains at every quadrature point
+
+    @property
+    def Le(self) -> float:
+        return self.length / self.n_elem
+
+    @property
+    def n(self) -> int:
+        return self.free.size
+
+    def index(self, node: int, dof: int) -> int:
+        """Free-vector index of a nodal dof (raises if that dof is constrained)."""
+        g = assembly.DOFS_PER_NODE * node + dof
+        hit = np.flatnonzero(self.free == g)
+        if hit.size == 0:
+            raise ValueError(f"dof {dof} of node {node} is constrained")
+        return int(hit[0])
+
+    @property
+    def tip_v(self) -> int:
+        return self.index(self.n_elem, assembly.V)
+
+    @property
+    def tip_u(self) -> int:
+        return self.index(self.n_elem, assembly.U)
+
+
+def _stack(sections) -> dict[str, np.ndarray]:
+    seq = list(sections) if isinstance(sections, Sequence) else [sections]
+    names = ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")
+    out = {k: np.array([getattr(s, k) for s in seq], float) for k in names}
+    eb = np.isinf(out["GAs"])
+    if eb.any() and not eb.all():
+        raise ValueError("section.GAs: a batch must be all Euler-Bernoulli (inf) or all finite")
+    return out
+
+
+def build_model(
+    *,
+    sections,
+    length: float,
+    hub_radius: float,
+    n_elem: int,
+    rigid_hub: bool = False,
+    nonlinear: bool = True,
+    strain: str = "full",
+) -> BeamModel:
+    """Assemble the model for one section (SectionProperties) or a sequence of S sections."""
+    sec = _stack(sections)
+    Le = length / n_elem
+    xi, w = element.gauss_legendre()
+    beta = element.shear_parameter(sec["EI"], sec["GAs"], Le)
+    sf = element.shape_functions(xi, beta, Le)
+    Me = element.element_mass(sf, w, Le, sec["rhoA"], sec["rhoI"])
+    Ke = element.element_stiffness(sf, w, Le, sec["EA"], sec["EI"], sec["GAs"])
+    Ge = element.element_gyroscopic(sf, w, Le, sec["rhoA"])
+    K_full = assembly.matrix(Ke, n_elem)
+    k_auto = 100.0 * float(np.max(np.diagonal(K_full, axis1=-2, axis2=-1)))
+    free = assembly.free_dofs(n_elem, rigid_hub)
+    sub = np.ix_(free, free)
+    loads_e = element.element_loads(sf, xi, w, Le, n_elem, sec["rhoA"], sec["rhoI"])
+    loads = element.LoadBasis(*(assembly.vector(f, n_elem)[:, free] for f in loads_e))
+    eb = bool(np.isinf(sec["GAs"]).all())
+    shear = np.where(np.isinf(sec["GAs"]), 0.0, sec["GAs"])
+    gi = np.where(np.isinf(sec["GAs"]), 0.0, sec["GI"])
+    col = lambda a: np.asarray(a, float).reshape(-1, 1, 1)  # noqa: E731  (S,) -> (S,1,1)
+    return BeamModel(
+        n_elem=n_elem,
+        length=float(length),
+        hub_radius=float(hub_radius),
+        rigid_hub=bool(rigid_hub),
+        nonlinear=bool(nonlinear),
+        quartic=(strain == "full"),
+        euler_bernoulli=eb,
+        free=free,
+        M=assembly.matrix(Me, n_elem)[(slice(None),) + sub],
+        K0=K_full[(slice(None),) + sub],
+        G=assembly.matrix(Ge, n_elem)[(slice(None),) + sub],
+        loads=loads,
+        B=element.strain_operator(sf),
+        wq=w,
+        constants=Constants(col(sec["EA"]), col(sec["EI"]), col(sec["EI4"]), col(shear), col(gi)),
+        k_auto=k_auto,
+        rhoA=sec["rhoA"],
+        strain_map=_strain_map(element.strain_operator(sf), n_elem, free),
+    )
+
+
+def _strain_map(Bop: np.ndarray, n_elem: int, free: np.ndarray) -> np.ndarray:
+    """Dense map from free dofs to the strains of every quadrature point, (S, n, n_e*n_q*4).
+
+    The strains are linear in q, so one matrix product gives them all (and its transpose
+    assembles the internal force): the beam has only some 60 dofs, so dense beats scatter.
+    """
+    S, nq = Bop.shape[:2]
+    nd = assembly.n_dofs(n_elem)
+    T = np.zeros((S, nd, n_elem, nq, 4))
+    dofs = assembly.element_dofs(n_elem)
+    for j in range(6):  # loop over the six local dofs only
+        T[:, dofs[:, j], np.arange(n_elem)] += Bop[:, None, :, :, j]
+    return T[:, free].reshape(S, free.size, -1)
+
+
+def stiffness(model: BeamModel, k_v, k_theta) -> np.ndarray:
+    """Elastic stiffness with hub springs k_v [N/m] on v(0) and k_theta [N m/rad] on theta(0), (B, n, n)."""
+    k_v = np.atleast_1d(np.asarray(k_v, float))
+    k_t = np.atleast_1d(np.asarray(k_theta, float))
+    B = max(k_v.size, k_t.size, model.K0.shape[0])
+    K = np.array(np.broadcast_to(model.K0, (B,) + model.K0.shape[1:]))
+    if not model.rigid_hub:
+        iv, it = model.index(0, assembly.V), model.index(0, assembly.THETA)
+        K[:, iv, iv] += k_v
+        K[:, it, it] += k_t
+    return K
+
+
+def centrifugal_load(model: BeamModel, alpha) -> np.ndarray:
+    """f_A of Eq. 26 (corrected: shape functions without primes, global abscissa) [kg m], (B, n)."""
+    a = np.atleast_1d(np.asarray(alpha, float))[:, None]
+    L, R0 = model.loads, model.hub_radius
+    return L.mX + R0 * (np.cos(a) * L.mU - np.sin(a) * L.mV)
+
+
+def tangential_load(model: BeamModel, alpha) -> np.ndarray:
+    """f_T of Eq. 27 (corrected) [kg m], (B, n)."""
+    a = np.atleast_1d(np.asarray(alpha, float))[:, None]
+    L, R0 = model.loads, model.hub_radius
+    return L.mVX + R0 * (np.cos(a) * L.mV + np.sin(a) * L.mU) + L.iT
+
+
+def _strains(model: BeamModel, q: np.ndarray) -> np.ndarray:
+    """Generalised strains at every quadrature point, (B, n_e, n_q, 4), from free dofs q (B, n)."""
+    T = model.strain_map
+    flat = q @ T[0] if T.shape[0] == 1 else np.matmul(q[:, None, :], T)[:, 0]
+    return flat.reshape(q.shape[:-1] + (model.n_elem, model.wq.size, 4))
+
+
+def _constants(model: BeamModel) -> Constants:
+    # (S, 1, 1) -> broadcast against (B, n_e, n_q)
+    return model.constants
+
+
+def nonlinear_energy(model: BeamModel, q: np.ndarray) -> np.ndarray:
+    """Non-linear strain energy U3 (+ U4) [J] of free dofs q (B, n); (B,)."""
+    if not model.nonlinear:
+        return np.zeros(q.shape[:-1])
+    e = energy(_strains(model, q), _constants(model), model.quartic)
+    return model.Le * np.einsum("beq,q->b", e, model.wq)
+
+
+def internal_force(model: BeamModel, q: np.ndarray) -> np.ndarray:
+    """f_nl(q) = dU_nl/dq [N], (B, n) (physics.md §6.3)."""
+    if not model.nonlinear:
+        return np.zeros_like(q)
+    g = gradient(_strains(model, q), _constants(model), model.quartic)  # (B, n_e, n_q, 4)
+    g = (g * (model.Le * model.wq)[:, None]).reshape(q.shape[:-1] + (-1,))
+    T = model.strain_map
+    return g @ T[0].T if T.shape[0] == 1 else np.matmul(T, g[..., None])[..., 0]
+
+
+def tangent(model: BeamModel, q: np.ndarray) -> np.ndarray:
+    """K_nl(q) = d f_nl / dq [N/m], symmetric, (B, n, n) (the consistent tangent, not Eq. 25's secant)."""
+    B = q.shape[0]
+    if not model.nonlinear:
+        return np.zeros((B, model.n, model.n))
+    H = hessian(_strains(model, q), _constants(model), model.quartic)  # (B, n_e, n_q, 4, 4)
+    H = H * (model.Le * model.wq)[:, None, None]
+    Bop = np.broadcast_to(model.B, (B,) + model.B.shape[1:])
+    Ke = np.einsum("bqki,beqkl,bqlj->beij", Bop, H, Bop, optimize=True)
+    return assembly.matrix(Ke, model.n_elem)[:, model.free][:, :, model.free]

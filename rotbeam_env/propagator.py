@@ -1,0 +1,78 @@
+"""Exact propagators of damped modal oscillators with piecewise-linear forcing (exponential integration).
+
+Each mode obeys  eta'' + c eta' + omega^2 eta = r(t).  Over a step of length tau from state
+X0 = (eta0, eta0') with r(s) = r0 + (r1 - r0) s / h (0 <= s <= tau <= h):
+
+    X(tau) = E(tau) X0 + P0(tau) r0 + [tau P0(tau) - P2(tau)] (r1 - r0) / h
+    E  = exp(A tau),   P0 = int_0^tau exp(A(tau - s)) e2 ds,   P2 = int_0^tau exp(A(tau - s)) (tau - s) e2 ds
+
+with A = [[0, 1], [-omega^2, -c]], e2 = (0, 1). All three come from one exponential of the
+augmented 4x4 matrix [[A tau, tau e2, 0], [0, 0, 1], [0, 0, 0]] (Van Loan). It is evaluated by
+Taylor series with scaling and squaring, vectorised over every mode of every sample, in the
+scaled state (omega eta, eta'), where A = [[0, omega], [-omega, -c]] is nearly normal even for the
+stiff hub-spring modes (omega ~ 4e6 rad/s), so the squaring phase loses no accuracy.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+_TAYLOR_TERMS = 18  # on ||Z|| <= 1/2 the remainder is below 1e-21
+
+
+class Propagator(NamedTuple):
+    """Step propagators, arrays of shape (..., n_modes); `E` entries and the 2-vectors P0, P2."""
+
+    E00: np.ndarray
+    E01: np.ndarray
+    E10: np.ndarray
+    E11: np.ndarray
+    P0: np.ndarray  # (..., n_modes, 2): response (eta, eta') to unit constant forcing
+    P2: np.ndarray  # (..., n_modes, 2): response to forcing (tau - s)
+
+
+def _expm(Z: np.ndarray) -> np.ndarray:
+    """exp of a stack of small matrices (..., k, k) by scaled Taylor series and squaring."""
+    norm = np.abs(Z).sum(axis=-2).max(axis=-1)  # 1-norm per matrix
+    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.5))).astype(int)
+    Zs = Z / (2.0 ** s)[..., None, None]
+    eye = np.broadcast_to(np.eye(Z.shape[-1]), Z.shape)
+    out = eye.copy()
+    term = eye.copy()
+    for k in range(1, _TAYLOR_TERMS + 1):
+        term = term @ Zs / k
+        out = out + term
+    for i in range(int(s.max(initial=0))):
+        sq = out @ out
+        out = np.where((s > i)[..., None, None], sq, out)
+    return out
+
+
+def propagate(omega: np.ndarray, c: np.ndarray, tau) -> Propagator:
+    """Propagators of modes `omega` [rad/s] (> 0) with damping `c` [1/s] over `tau` [s].
+
+    omega, c: (..., n_modes); tau: scalar or broadcastable to omega.shape[:-1] (one step
+    length per sample); tau = 0 gives the identity and zero forcing weights.
+    """
+    omega = np.asarray(omega, float)
+    c = np.asarray(c, float)
+    tau = np.broadcast_to(np.asarray(tau, float)[..., None] if np.ndim(tau) else tau, omega.shape)
+    Z = np.zeros(omega.shape + (4, 4))
+    Z[..., 0, 1] = omega * tau
+    Z[..., 1, 0] = -omega * tau
+    Z[..., 1, 1] = -c * tau
+    Z[..., 1, 2] = tau
+    Z[..., 2, 3] = 1.0
+    F = _expm(Z)
+    # undo the scaling x1 = omega eta: E = S^-1 E~ S, P = S^-1 P~, S = diag(omega, 1)
+    P0 = np.stack([F[..., 0, 2] / omega, F[..., 1, 2]], axis=-1)
+    P2 = np.stack([F[..., 0, 3] / omega, F[..., 1, 3]], axis=-1) * tau[..., None]
+    return Propagator(
+        E00=F[..., 0, 0],
+        E01=F[..., 0, 1] / omega,
+        E10=F[..., 1, 0] * omega,
+        E11=F[..., 1, 1],
+        P0=P0,
+        P2=P2,
+    )

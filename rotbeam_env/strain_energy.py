@@ -1,0 +1,91 @@
+"""Non-linear strain-energy density of corrected Eq. 14, its gradient and Hessian in the strains.
+
+Generalised strains s = (a, c, b, t) = (u', v', theta', theta), last axis of size 4.
+Energy per unit length e = e2 + e3 + e4 (physics.md §5):
+    2 e2 = EA a^2 + EI b^2 + GA (c - t)^2                                     (quadratic: K, Eq. 24)
+    2 e3 = EA (a^3 + a c^2) + 3 EI a b^2 - 2 GA (c - t) a t                   (cubic: the paper's U_DR)
+    2 e4 = EA (a^2 + c^2)^2 / 4 + EI4 b^4 / 4 + EI b^2 (3 a^2 + c^2) / 2
+           + GA a^2 t^2 + GI t^2 b^2                                            (quartic: `full` only)
+The quadratic part lives in the linear stiffness K; here only e3 (+ e4) enter, giving the
+non-linear internal force and its consistent tangent. `Constants` entries broadcast against
+s[..., 0]; GA = GI = 0 encodes the Euler-Bernoulli limit (shear strain constrained away).
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Constants(NamedTuple):
+    """Section constants J11E, J22E, J33E, J11G, J22G broadcastable to the strain points."""
+
+    EA: np.ndarray
+    EI: np.ndarray
+    EI4: np.ndarray
+    GA: np.ndarray
+    GI: np.ndarray
+
+
+def energy(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
+    """Non-linear energy density e3 (+ e4) [J/m], shape s.shape[:-1]."""
+    a, c, b, t = np.moveaxis(s, -1, 0)
+    e = 0.5 * (k.EA * (a**3 + a * c**2) + 3.0 * k.EI * a * b**2 - 2.0 * k.GA * (c - t) * a * t)
+    if quartic:
+        e = e + 0.5 * (
+            0.25 * k.EA * (a**2 + c**2) ** 2
+            + 0.25 * k.EI4 * b**4
+            + 0.5 * k.EI * b**2 * (3.0 * a**2 + c**2)
+            + k.GA * a**2 * t**2
+            + k.GI * t**2 * b**2
+        )
+    return e
+
+
+def gradient(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
+    """d e / d s, shape s.shape (physics.md §5 for the cubic part; quartic derived likewise)."""
+    a, c, b, t = np.moveaxis(s, -1, 0)
+    ga = 0.5 * k.EA * (3.0 * a**2 + c**2) + 1.5 * k.EI * b**2 - k.GA * (c - t) * t
+    gc = k.EA * a * c - k.GA * a * t
+    gb = 3.0 * k.EI * a * b
+    gt = -k.GA * a * (c - 2.0 * t)
+    if quartic:
+        r2 = a**2 + c**2
+        ga = ga + 0.5 * k.EA * r2 * a + 1.5 * k.EI * a * b**2 + k.GA * a * t**2
+        gc = gc + 0.5 * k.EA * r2 * c + 0.5 * k.EI * b**2 * c
+        gb = gb + 0.5 * k.EI4 * b**3 + 0.5 * k.EI * b * (3.0 * a**2 + c**2) + k.GI * t**2 * b
+        gt = gt + k.GA * a**2 * t + k.GI * t * b**2
+    return np.stack([ga, gc, gb, gt], axis=-1)
+
+
+def hessian(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
+    """d^2 e / d s^2 (symmetric), shape s.shape + (4,)."""
+    a, c, b, t = np.moveaxis(s, -1, 0)
+    z = np.zeros_like(a)
+    haa = 3.0 * k.EA * a + z
+    hac = k.EA * c - k.GA * t
+    hab = 3.0 * k.EI * b + z
+    hat = -k.GA * (c - 2.0 * t)
+    hcc = k.EA * a + z
+    hcb = z
+    hct = -k.GA * a + z
+    hbb = 3.0 * k.EI * a + z
+    hbt = z
+    htt = 2.0 * k.GA * a + z
+    if quartic:
+        haa = haa + 0.5 * k.EA * (3.0 * a**2 + c**2) + 1.5 * k.EI * b**2 + k.GA * t**2
+        hac = hac + k.EA * a * c
+        hab = hab + 3.0 * k.EI * a * b
+        hat = hat + 2.0 * k.GA * a * t
+        hcc = hcc + 0.5 * k.EA * (a**2 + 3.0 * c**2) + 0.5 * k.EI * b**2
+        hcb = hcb + k.EI * b * c
+        hbb = hbb + 1.5 * k.EI4 * b**2 + 0.5 * k.EI * (3.0 * a**2 + c**2) + k.GI * t**2
+        hbt = hbt + 2.0 * k.GI * t * b
+        htt = htt + k.GA * a**2 + k.GI * b**2
+    rows = [
+        [haa, hac, hab, hat],
+        [hac, hcc, hcb, hct],
+        [hab, hcb, hbb, hbt],
+        [hat, hct, hbt, htt],
+    ]
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
