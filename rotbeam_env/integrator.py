@@ -96,6 +96,7 @@ class Stepper:
         self.eta = np.zeros((B, n))
         self.deta = np.zeros((B, n))
         self.failed = np.zeros(B, bool)
+        self._newton_next = np.zeros(B, bool)  # samples that needed Newton in the last step
         self.diverged = np.zeros(B, bool)
         self.t_fail = np.full(B, np.inf)
         self.stats = Stats(max_slope=np.zeros(B), max_rotation=np.zeros(B), q_norm2_integral=np.zeros(B))
@@ -175,22 +176,34 @@ class Stepper:
         else:
             r1 = r0.copy()
         t_end = t1 if np.ndim(t1) else np.full(self.B, t1)
+        r_start = r1.copy()
+        # Fixed point r1 <- rho(base + W r1), for the samples that did not need Newton last
+        # step. It contracts when the moved terms are small against the modal stiffness; a
+        # sample whose correction does not shrink at least by half per iteration is handed
+        # to Newton from the predictor (a diverging iterate would be a useless start).
+        active = ~self._newton_next & ~self.failed
         converged = np.zeros(self.B, bool)
-        for _ in range(self.max_fixed_point):
+        err_prev = np.full(self.B, np.inf)
+        for _ in range(self.max_fixed_point if active.any() else 0):
             eta1 = base_e + w1[..., 0] * r1
             deta1 = base_d + w1[..., 1] * r1
-            r_new, q1 = self.rho(t_end, "left", eta1, deta1)
+            r_new, _ = self.rho(t_end, "left", eta1, deta1)
             dr = r_new - r1
             err = self._energy_norm(w1[..., 0] * dr, w1[..., 1] * dr)
             scale = self._energy_norm(eta1, deta1) + self._energy_norm(w1[..., 0] * r_new, w1[..., 1] * r_new)
-            r1 = r_new
-            converged = err <= self.rtol * scale
-            if converged.all():
+            active &= np.isfinite(err) & (err <= 0.5 * err_prev)
+            r1 = np.where(active[:, None], r_new, r1)
+            converged |= active & (err <= self.rtol * scale)
+            active &= ~converged
+            err_prev = err
+            if not active.any():
                 break
         bad = np.flatnonzero(~converged & ~self.failed)
+        self._newton_next[:] = False
         if bad.size:
-            r1[bad], ok = self._newton(bad, t_end[bad], base_e[bad], base_d[bad], w1[bad], r1[bad])
+            r1[bad], ok = self._newton(bad, t_end[bad], base_e[bad], base_d[bad], w1[bad], r_start[bad])
             self._fail(bad[~ok], t0[bad[~ok]])
+            self._newton_next[bad] = True
             self.stats.newton_samples += bad.size
         eta1 = base_e + w1[..., 0] * r1
         deta1 = base_d + w1[..., 1] * r1

@@ -1,0 +1,188 @@
+"""One call from a config and a hub law to tip histories: build, integrate, report validity.
+
+Batch: k_v, k_theta, alpha (B,) and a law of batch size B; scalars broadcast.
+"""
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import Config, section_properties
+from .integrator import Stepper, modal_system
+from .model import BeamModel, build_model
+
+#: Largest section rotation / slope [rad] inside the validated range. Near 1 % tip deflection
+#: the moderate-rotation kinematics agree with a geometrically exact code (physics.md §5); a
+#: cantilever under distributed inertial load then has a tip slope of about 4/3 of that.
+VALID_SLOPE = 0.015
+
+#: Largest integrator step [s] chosen by `integrator.dt: auto` (see the convergence study in
+#: benchmarks/convergence.py: about 0.2 % on the Eq. 38 case).
+DT_AUTO = 5e-3
+
+
+class ValidityWarning(UserWarning):
+    """The motion left the range where the moderate-rotation model is accurate."""
+
+
+def model_from_config(config: Config, sections=None) -> BeamModel:
+    """The assembled model of a config (`sections`: override with S section properties)."""
+    hub = config.hub
+    rigid = hub.k_v == "rigid" or hub.k_theta == "rigid"
+    if rigid and not (hub.k_v == "rigid" and hub.k_theta == "rigid"):
+        from .config import ConfigError
+
+        raise ConfigError("hub.k_v and hub.k_theta must both be 'rigid' or neither (a rigid hub removes v(0) and theta(0))")
+    return build_model(
+        sections=section_properties(config) if sections is None else sections,
+        length=config.beam.length,
+        hub_radius=config.beam.hub_radius,
+        n_elem=config.beam.elements,
+        rigid_hub=rigid,
+        nonlinear=config.model.nonlinear,
+        strain=config.model.strain,
+    )
+
+
+def springs(config: Config, model: BeamModel) -> tuple[float, float]:
+    """Mean hub springs k_v [N/m], k_theta [N m/rad] (`auto`: 10^2 max K_ii, physics.md §7)."""
+    pick = lambda v: 0.0 if v == "rigid" else (model.k_auto if v == "auto" else float(v))  # noqa: E731
+    return pick(config.hub.k_v), pick(config.hub.k_theta)
+
+
+def step_size(config: Config, dt_out: float) -> float:
+    """Integrator step commensurate with the output interval, so dense outputs reuse propagators."""
+    h = DT_AUTO if config.integrator.dt == "auto" else float(config.integrator.dt)
+    if dt_out <= h:
+        return dt_out * np.floor(h / dt_out + 1e-9)
+    return dt_out / np.ceil(dt_out / h - 1e-9)
+
+
+def probes(model: BeamModel) -> dict:
+    """The measured signals: tip displacements (beam frame) and tip lateral velocity."""
+    def row(i):
+        r = np.zeros(model.n)
+        r[i] = 1.0
+        return r
+
+    return {"tip_v": (row(model.tip_v), "disp"), "tip_u": (row(model.tip_u), "disp"), "tip_v_dot": (row(model.tip_v), "vel")}
+
+
+@dataclass
+class Simulation:
+    """Histories at the output instants (K,) for B samples: arrays (K, B); per-sample scalars (B,)."""
+
+    t: np.ndarray
+    tip_v: np.ndarray
+    tip_u: np.ndarray
+    tip_v_dot: np.ndarray
+    psi: np.ndarray
+    psi_dot: np.ndarray
+    psi_ddot: np.ndarray
+    failed: np.ndarray
+    diverged: np.ndarray
+    t_fail: np.ndarray
+    max_slope: np.ndarray
+    max_rotation: np.ndarray
+    q_norm2_integral: np.ndarray
+    wall_s: float
+    steps: int
+    dt: float
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Samples that stayed inside the validated range and did not fail, (B,)."""
+        return ~self.failed & (self.max_slope <= VALID_SLOPE) & (self.max_rotation <= VALID_SLOPE)
+
+    def summary(self) -> dict:
+        v = self.tip_v[:, ~self.failed] if (~self.failed).any() else self.tip_v
+        return {
+            "tip_v_min": float(np.nanmin(v)) if v.size else float("nan"),
+            "tip_v_max": float(np.nanmax(v)) if v.size else float("nan"),
+            "wall_s": self.wall_s,
+            "steps": self.steps,
+            "dt": self.dt,
+            "samples": int(self.failed.size),
+            "failed": int(self.failed.sum()),
+            "max_slope": float(self.max_slope.max()),
+            "max_rotation": float(self.max_rotation.max()),
+            "valid": bool(self.valid.all()),
+        }
+
+
+def simulate(
+    config: Config,
+    law,
+    t_end: float,
+    dt_out: float = 1e-3,
+    *,
+    k_v=None,
+    k_theta=None,
+    alpha=None,
+    sections=None,
+    progress: bool | None = None,
+    model: BeamModel | None = None,
+) -> Simulation:
+    """Integrate Eq. 28 from rest for B = law.batch_size samples over [0, t_end] [s].
+
+    k_v, k_theta [N/m, N m/rad] and alpha [rad] default to the config's means; each may be (B,).
+    Outputs every dt_out [s] (t = 0 included) from the integrator's dense output.
+    """
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end = {t_end} is not admissible: must be a finite number > 0")
+    if not (np.isfinite(dt_out) and 0 < dt_out <= t_end):
+        raise ValueError(f"dt_out = {dt_out} is not admissible: must be a finite number in (0, t_end = {t_end}]")
+    model = model or model_from_config(config, sections)
+    kv0, kt0 = springs(config, model)
+    B = law.batch_size
+    k_v = np.broadcast_to(np.asarray(kv0 if k_v is None else k_v, float), (B,))
+    k_theta = np.broadcast_to(np.asarray(kt0 if k_theta is None else k_theta, float), (B,))
+    alpha = np.broadcast_to(np.asarray(config.beam.clamp_angle if alpha is None else alpha, float), (B,))
+    for name, val in (("k_v", k_v), ("k_theta", k_theta)):
+        if not model.rigid_hub and not (np.all(np.isfinite(val)) and np.all(val > 0)):
+            raise ValueError(f"hub.{name} = {val[~(np.isfinite(val) & (val > 0))][0]} is not admissible: must be a finite number > 0")
+    h = step_size(config, dt_out)
+    t_out = dt_out * np.arange(int(np.floor(t_end / dt_out + 1e-9)) + 1)
+    start = time.perf_counter()
+    system = modal_system(model, k_v, k_theta, alpha, tuple(config.damping.zeta))
+    stepper = Stepper(
+        model=model, system=system, law=law, h=h, rtol=config.integrator.rtol,
+        max_fixed_point=config.integrator.max_iter, probes=probes(model),
+    )
+    first = stepper.probe_now()
+    bar = None
+    n_steps = int(np.ceil(t_end / h - 1e-6))
+    if progress is None:
+        progress = sys.stderr.isatty() and n_steps * B > 20000
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_steps, unit="step", desc="simulate", leave=False)
+    out = stepper.advance(t_end, t_out[1:], callback=(lambda s: bar.update(1)) if bar else None)
+    if bar:
+        bar.close()
+    wall = time.perf_counter() - start
+    out = np.concatenate([first[None], out], axis=0)  # (K, B, n_p)
+    psi, psi_dot, psi_ddot = law.evaluate(t_out[:, None], side="right")
+    st = stepper.stats
+    sim = Simulation(
+        t=t_out, tip_v=out[..., 0], tip_u=out[..., 1], tip_v_dot=out[..., 2],
+        psi=np.asarray(psi), psi_dot=np.asarray(psi_dot), psi_ddot=np.asarray(psi_ddot),
+        failed=stepper.failed.copy(), diverged=stepper.diverged.copy(), t_fail=stepper.t_fail.copy(),
+        max_slope=st.max_slope, max_rotation=st.max_rotation, q_norm2_integral=st.q_norm2_integral,
+        wall_s=wall, steps=st.steps, dt=h,
+        meta={"substeps": st.substeps, "evaluations": st.evaluations, "newton_sample_steps": st.newton_samples,
+              "valid_slope_limit": VALID_SLOPE},
+    )
+    if not sim.valid[~sim.failed].all():
+        warnings.warn(
+            f"largest slope {sim.max_slope.max():.3g} rad / rotation {sim.max_rotation.max():.3g} rad exceeds the "
+            f"validated range ({VALID_SLOPE} rad, about 1 % tip deflection): the moderate-rotation model is too "
+            "stiff there (physics.md §5)", ValidityWarning, stacklevel=2,
+        )
+    return sim
