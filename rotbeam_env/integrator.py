@@ -8,13 +8,20 @@ In the mass-normalised modes of the non-rotating elastic model, q = Phi eta, Eq.
 (Phi^T M Phi = I makes the centrifugal softening psi'^2 eta diagonal; Ghat = Phi^T G Phi; Rayleigh
 damping is diagonal, c = eta1 + eta2 omega^2). The left side is integrated exactly per mode
 (`propagator`), so neither the stiff hub-spring and axial modes nor the phase of the 60 Hz
-bending mode limit the step; rho is interpolated linearly over each step and the end value
-solved for: X1 = base + W rho(X1). A fixed-point iteration solves this when the moved terms are
-small against the modal stiffness (the paper's beam: psi'^2/omega_1^2 ~ 1e-3); where they are
-not (large slopes couple the stiff axial modes strongly into bending), a sample falls back to
-Newton on the same equation with the consistent tangent, so the scheme stays correct
-(physics.md §10). Steps restart at every breakpoint of the law, per sample; outputs come from
-the same exact propagators at the requested instants (dense output, not interpolation).
+bending mode limit the step; rho is interpolated linearly over each step and its end value
+solved for: X1 = base + W rho(X1).
+
+* Fixed point solves this when the moved terms are small against the modal stiffness (the
+  paper's beam: psi'^2 / omega_1^2 ~ 1e-3): two or three evaluations a step.
+* Newton on the same equation, with the consistent tangent, takes over for a sample whose
+  fixed point does not contract (large slopes couple the stiff axial modes strongly into
+  bending: the Kane spin-up). Such a sample also gets numerical damping of its modes above the
+  step's Nyquist frequency (omega h > pi), as a dissipative implicit scheme would: with strong
+  non-linear coupling, the undamped free oscillation of those unresolved modes, sampled only at
+  step ends, aliases into the slow modes and grows (measured: without it the undamped Kane
+  spin-up blows up at t ~ 3.8 s for every step tried; physics.md §10).
+* Steps restart at every breakpoint of the law, per sample; outputs come from the same exact
+  propagators at the requested instants (dense output, not interpolation).
 """
 from __future__ import annotations
 
@@ -23,40 +30,13 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from .model import BeamModel, centrifugal_load, internal_force, stiffness, tangent, tangential_load
-from .modal import modes, rayleigh_coefficients
+from .modal import ModalSystem, modal_system  # noqa: F401  (re-exported)
+from .model import BeamModel, internal_force, strains, tangent
 from .propagator import Propagator, propagate
 
 
-class ModalSystem(NamedTuple):
-    """Per-sample modal data; B samples, n modes."""
-
-    omega: np.ndarray  # (B, n) [rad/s]
-    c: np.ndarray  # (B, n) modal damping eta1 + eta2 omega^2 [1/s]
-    Phi: np.ndarray  # (B, n, n)
-    PhiT: np.ndarray  # (B, n, n)
-    Ghat: np.ndarray  # (B, n, n) skew
-    fA: np.ndarray  # (B, n) Phi^T f_A
-    fT: np.ndarray  # (B, n) Phi^T f_T
-    rayleigh: np.ndarray  # (B, 2) eta1 [1/s], eta2 [s]
-
-
-def modal_system(model: BeamModel, k_v, k_theta, alpha, zeta: tuple[float, float]) -> ModalSystem:
-    """Modal data for B samples with their own springs k_v, k_theta and clamping angle alpha."""
-    K = stiffness(model, k_v, k_theta)
-    B = max(K.shape[0], np.size(alpha))
-    K = np.broadcast_to(K, (B,) + K.shape[1:])
-    md = modes(model.M, K)
-    eta1, eta2 = rayleigh_coefficients(md.omega[:, 0], md.omega[:, 1], *zeta)
-    c = eta1[:, None] + eta2[:, None] * md.omega**2
-    PhiT = np.ascontiguousarray(np.swapaxes(md.Phi, -1, -2))
-    alpha = np.broadcast_to(np.asarray(alpha, float), (B,))
-    fA = (PhiT @ centrifugal_load(model, alpha)[..., None])[..., 0]
-    fT = (PhiT @ tangential_load(model, alpha)[..., None])[..., 0]
-    return ModalSystem(md.omega, c, md.Phi, PhiT, PhiT @ model.G @ md.Phi, fA, fT, np.stack([eta1, eta2], -1))
-
-
 def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Batched matrix-vector product (B, m, n) x (B, n) -> (B, m)."""
     return np.matmul(A, x[..., None])[..., 0]
 
 
@@ -64,20 +44,33 @@ def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 class Stats:
     steps: int = 0  # global steps taken
     substeps: int = 0  # steps including restarts at breakpoints
-    evaluations: int = 0  # evaluations of rho
+    evaluations: int = 0  # evaluations of rho (batched)
     newton_samples: int = 0  # sample-steps that needed Newton
-    max_slope: np.ndarray | None = None  # (B,) max |v'| over the beam and time
-    max_rotation: np.ndarray | None = None  # (B,) max |theta|
-    q_norm2_integral: np.ndarray | None = None  # (B,) int ||q||^2 dt (Eq. 37 integrand)
+    max_slope: np.ndarray | None = None  # (B,) max |v'| over the beam and time [rad]
+    max_rotation: np.ndarray | None = None  # (B,) max |theta| [rad]
+    q_norm2_integral: np.ndarray | None = None  # (B,) int ||q||^2 dt (Eq. 37 integrand) [m^2 s]
+
+
+class Step(NamedTuple):
+    """What dense output needs of one (sub)step: per-sample arrays."""
+
+    t0: np.ndarray  # (B,)
+    t1: np.ndarray  # (B,)
+    dissip: np.ndarray  # (B,) bool: propagators of the damped variant
+    eta0: np.ndarray  # (B, n)
+    deta0: np.ndarray
+    r0: np.ndarray
+    r1: np.ndarray
 
 
 @dataclass
 class Stepper:
-    """Advances B samples of Eq. 28 under a hub law; state is (eta, eta') in the modal basis.
+    """Advances B samples of Eq. 28 under a hub law; the state is (eta, eta') in the modal basis.
 
-    Parameters: `h` the step [s]; `rtol` the tolerance of the implicit end-of-step solve
-    (relative, in the modal energy norm); `max_fixed_point` iterations before Newton.
-    `probes` maps a name to (row over the free dofs (n,), "disp" | "vel").
+    `h` step [s]; `rtol` tolerance of the end-of-step solve (relative, modal energy norm);
+    `max_fixed_point` iterations before Newton; `probes` maps a name to (row over the free
+    dofs (n,), "disp" | "vel"); `dissipation` enables the damping of unresolved modes of
+    samples on Newton (see the module docstring).
     """
 
     model: BeamModel
@@ -88,6 +81,8 @@ class Stepper:
     max_fixed_point: int = 6
     max_newton: int = 12
     probes: dict = field(default_factory=dict)
+    dissipation: bool = True
+    max_refine: int = 5
     t: float = 0.0
 
     def __post_init__(self):
@@ -96,32 +91,36 @@ class Stepper:
         self.eta = np.zeros((B, n))
         self.deta = np.zeros((B, n))
         self.failed = np.zeros(B, bool)
-        self._newton_next = np.zeros(B, bool)  # samples that needed Newton in the last step
         self.diverged = np.zeros(B, bool)
         self.t_fail = np.full(B, np.inf)
+        self.newton = np.zeros(B, bool)  # samples on Newton (they needed it in their last step)
         self.stats = Stats(max_slope=np.zeros(B), max_rotation=np.zeros(B), q_norm2_integral=np.zeros(B))
-        self._cache: dict[float, Propagator] = {}
-        self._r_prev = None
+        self._cache: dict[tuple, Propagator] = {}
+        self._dense_cache: dict[tuple, np.ndarray] = {}
         names = list(self.probes)
-        rows = np.array([self.probes[k][0] for k in names]).reshape(len(names), self.n)
-        self._probe_names = names
-        self._probe_vel = np.array([self.probes[k][1] == "vel" for k in names], bool)
-        self._P = np.einsum("pi,bim->bpm", rows, self.system.Phi)  # (B, n_p, n)
+        rows = np.array([self.probes[k][0] for k in names], float).reshape(len(names), n)
+        self.probe_names = names
+        self._vel = np.array([self.probes[k][1] == "vel" for k in names], bool)
+        self._P = np.einsum("pi,bim->bpm", rows, self.system.Phi)  # (B, n_p, n) modal probes
         self._q_end = np.zeros((B, n))
+        self._hs = np.full(B, float(self.h))  # per-sample step, refined where the fixed point fails
+        self._h_min = self.h / 2.0**self.max_refine
+        self._easy = np.zeros(B, int)
         self.set_law(self.law)
 
     # -- the modal right-hand side ------------------------------------------------------
     def _hub(self, t, side: str, idx=None):
+        """psi' [rad/s], psi'' [rad/s^2] at t (scalar or per sample), (B,) or (len(idx),)."""
         law = self.law if idx is None else self.law.take(idx)
-        _, w, a = law.evaluate(t if np.ndim(t) == 0 else np.asarray(t), side=side)
-        return np.broadcast_to(w, (self.B if idx is None else len(idx),)), np.broadcast_to(a, (self.B if idx is None else len(idx),))
+        size = self.B if idx is None else len(idx)
+        _, w, a = law.evaluate(t, side=side)
+        return np.broadcast_to(w, (size,)), np.broadcast_to(a, (size,))
 
-    def rho(self, t, side, eta, deta, idx=None):
-        """rho(t, eta, eta') for all samples or the subset `idx`; returns (rho, q)."""
+    def rho(self, hub, eta, deta, idx=None):
+        """rho for hub = (psi', psi'') and the state of all samples or the subset idx; (rho, q)."""
         s = self.system
         sl = slice(None) if idx is None else idx
-        w, a = self._hub(t, side, idx)
-        w, a = w[:, None], a[:, None]
+        w, a = hub[0][:, None], hub[1][:, None]
         r = w**2 * (s.fA[sl] + eta) - a * s.fT[sl] + _mv(s.Ghat[sl], 0.5 * a * eta + w * deta)
         q = _mv(s.Phi[sl], eta)
         if self.model.nonlinear:
@@ -132,65 +131,94 @@ class Stepper:
     def set_law(self, law) -> None:
         """Switch the hub law at the current time (e.g. a new zero-order-hold interval)."""
         self.law = law
-        self._r0, self._q_end = self.rho(self.t, "right", self.eta, self.deta)
-        self._r_prev = None
+        self._r0, self._q_end = self.rho(self._hub(self.t, "right"), self.eta, self.deta)
+        self._r_prev = np.zeros_like(self._r0)
+        self._tau_prev = np.ones(self.B)
+        self._has_prev = np.zeros(self.B, bool)  # a previous step to extrapolate rho from
+        self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
 
     # -- propagators ----------------------------------------------------------------------
-    def _prop(self, tau: np.ndarray) -> Propagator:
-        """Propagators for per-sample step lengths tau (B,), reusing the cached uniform ones."""
-        key = float(tau[0])
-        if np.all(tau == key):
-            if key not in self._cache:
-                if len(self._cache) > 64:
-                    self._cache.clear()
-                self._cache[key] = propagate(self.system.omega, self.system.c, key)
-            return self._cache[key]
-        vals, inv = np.unique(tau, return_inverse=True)
-        common = vals[np.bincount(inv).argmax()]
-        base = self._prop(np.full(self.B, common))
-        odd = np.flatnonzero(tau != common)
-        sub = propagate(self.system.omega[odd], self.system.c[odd], tau[odd])
-        out = []
-        for full, part in zip(base, sub):
-            arr = full.copy()
-            arr[odd] = part
-            out.append(arr)
-        return Propagator(*out)
+    def _damping(self, tau, dissip, rows=slice(None)) -> np.ndarray:
+        """Modal damping [1/s]; the damped variant critically damps, for samples on Newton, the
+        modes the base step h cannot resolve (omega h > pi; module docstring). The band is fixed
+        by h, not by a refined step, so that refinement does not re-admit aliasing modes."""
+        om, c = self.system.omega[rows], self.system.c[rows]
+        return np.where(dissip & (om * self.h > np.pi), np.maximum(c, 2.0 * om), c)
+
+    def _uniform(self, tau: float, dissip: bool) -> Propagator:
+        key = (tau, dissip)
+        if key not in self._cache:
+            if len(self._cache) > 64:
+                self._cache.clear()
+            self._cache[key] = propagate(self.system.omega, self._damping(tau, dissip), tau)
+        return self._cache[key]
+
+    def _standard(self, tau: float) -> bool:
+        """Step lengths h / 2^k recur (the uniform step and its refinements): cache them whole."""
+        k = np.log2(self.h / tau) if tau > 0 else -1.0
+        return abs(k - round(k)) < 1e-9 and 0 <= round(k) <= 12
+
+    def _prop(self, tau: np.ndarray, dissip: np.ndarray) -> Propagator:
+        """Propagators for per-sample step lengths tau (B,) and damping variants dissip (B,)."""
+        if np.all(tau == tau[0]) and not dissip.any() and self._standard(float(tau[0])):
+            return self._uniform(float(tau[0]), False)
+        arrays = [np.empty((self.B,) + a.shape[1:]) for a in self._uniform(self.h, False)]
+        todo = np.ones(self.B, bool)
+        for v in np.unique(tau):
+            if not self._standard(float(v)):
+                continue
+            for d in (False, True):
+                sel = (tau == v) & (dissip == d)
+                if sel.any():
+                    for a, full in zip(arrays, self._uniform(float(v), d)):
+                        a[sel] = full[sel]
+                    todo &= ~sel
+        odd = np.flatnonzero(todo)
+        if odd.size:  # breakpoints and the last step: rows only
+            c = self._damping(tau[odd, None], dissip[odd, None], odd)
+            for a, part in zip(arrays, propagate(self.system.omega[odd], c, tau[odd])):
+                a[odd] = part
+        return Propagator(*arrays)
 
     # -- one (sub)step ------------------------------------------------------------------
-    def _energy_norm(self, d_eta, d_deta, sl=slice(None)):
+    def _norm(self, d_eta, d_deta, sl=slice(None)):
+        """Modal energy norm sqrt(sum omega^2 eta^2 + eta'^2), (B,)."""
         return np.sqrt(((self.system.omega[sl] * d_eta) ** 2 + d_deta**2).sum(-1))
 
-    def _substep(self, t0: np.ndarray, t1: np.ndarray, restart: bool):
-        """Advance every sample from t0 to t1 (B,) (t1 = t0 allowed); returns the propagator weights."""
+    def _substep(self, t0: np.ndarray, t1: np.ndarray) -> tuple[Step, np.ndarray]:
+        """Try to advance every sample from t0 to t1 (B,) (t1 = t0: identity); returns (step, accepted).
+
+        A sample whose fixed point does not contract is rejected and its step halved, down to
+        h / 2^max_refine, where Newton takes over: the moved terms stay a small perturbation of
+        the exactly integrated modal dynamics over a step, which is where the linear
+        interpolation of rho is accurate.
+        """
         tau = t1 - t0
-        p = self._prop(tau)
-        safe = np.where(tau > 0, tau, 1.0)[:, None, None]
-        w0 = np.where(tau[:, None, None] > 0, p.P2 / safe, 0.0)  # weight of r0
+        moving = tau > 0
+        dissip = self.newton & self.dissipation
+        p = self._prop(tau, dissip)
+        safe = np.where(moving, tau, 1.0)[:, None, None]
+        w0 = np.where(moving[:, None, None], p.P2 / safe, 0.0)  # weight of r0
         w1 = p.P0 - w0  # weight of r1
         eta0, deta0, r0 = self.eta, self.deta, self._r0
         base_e = p.E00 * eta0 + p.E01 * deta0 + w0[..., 0] * r0
         base_d = p.E10 * eta0 + p.E11 * deta0 + w0[..., 1] * r0
-        if self._r_prev is not None and not restart:
-            r1 = 2.0 * r0 - self._r_prev  # linear predictor
-        else:
-            r1 = r0.copy()
-        t_end = t1 if np.ndim(t1) else np.full(self.B, t1)
-        r_start = r1.copy()
-        # Fixed point r1 <- rho(base + W r1), for the samples that did not need Newton last
-        # step. It contracts when the moved terms are small against the modal stiffness; a
-        # sample whose correction does not shrink at least by half per iteration is handed
-        # to Newton from the predictor (a diverging iterate would be a useless start).
-        active = ~self._newton_next & ~self.failed
-        converged = np.zeros(self.B, bool)
+        slope = np.where(self._has_prev, tau / np.where(self._has_prev, self._tau_prev, 1.0), 0.0)[:, None]
+        r_start = r0 + slope * (r0 - self._r_prev)  # linear extrapolation of rho
+        hub = self._hub(t1, "left")
+        # Fixed point r1 <- rho(base + W r1); a correction that does not shrink by half per
+        # iteration means the moved terms are not small over this step.
+        r1 = r_start.copy()
+        active = ~self.newton & ~self.failed & moving
+        converged = ~moving | self.failed
         err_prev = np.full(self.B, np.inf)
         for _ in range(self.max_fixed_point if active.any() else 0):
             eta1 = base_e + w1[..., 0] * r1
             deta1 = base_d + w1[..., 1] * r1
-            r_new, _ = self.rho(t_end, "left", eta1, deta1)
+            r_new, _ = self.rho(hub, eta1, deta1)
             dr = r_new - r1
-            err = self._energy_norm(w1[..., 0] * dr, w1[..., 1] * dr)
-            scale = self._energy_norm(eta1, deta1) + self._energy_norm(w1[..., 0] * r_new, w1[..., 1] * r_new)
+            err = self._norm(w1[..., 0] * dr, w1[..., 1] * dr)
+            scale = self._norm(eta1, deta1) + self._norm(w1[..., 0] * r_new, w1[..., 1] * r_new)
             active &= np.isfinite(err) & (err <= 0.5 * err_prev)
             r1 = np.where(active[:, None], r_new, r1)
             converged |= active & (err <= self.rtol * scale)
@@ -198,51 +226,60 @@ class Stepper:
             err_prev = err
             if not active.any():
                 break
-        bad = np.flatnonzero(~converged & ~self.failed)
-        self._newton_next[:] = False
-        if bad.size:
-            r1[bad], ok = self._newton(bad, t_end[bad], base_e[bad], base_d[bad], w1[bad], r_start[bad])
-            self._fail(bad[~ok], t0[bad[~ok]])
-            self._newton_next[bad] = True
-            self.stats.newton_samples += bad.size
+        bad = ~converged
+        refine = bad & (tau > self._h_min * (1 + 1e-9))
+        self._hs = np.where(refine, 0.5 * tau, self._hs)
+        nwt = np.flatnonzero(bad & ~refine)
+        self.newton = np.zeros(self.B, bool)
+        if nwt.size:
+            r1[nwt], ok = self._newton(nwt, (hub[0][nwt], hub[1][nwt]), base_e[nwt], base_d[nwt], w1[nwt], r_start[nwt])
+            self._fail(nwt[~ok], t0[nwt[~ok]])
+            self.newton[nwt] = True
+            self.stats.newton_samples += nwt.size
+        accepted = ~refine
         eta1 = base_e + w1[..., 0] * r1
         deta1 = base_d + w1[..., 1] * r1
-        q1 = _mv(self.system.Phi, eta1)
         finite = np.isfinite(eta1).all(-1) & np.isfinite(deta1).all(-1)
-        self._fail(np.flatnonzero(~finite), t0[~finite], diverged=True)
-        keep = self.failed[:, None]
+        self._fail(np.flatnonzero(~finite & accepted), t0[~finite & accepted], diverged=True)
+        keep = (self.failed | ~accepted)[:, None]
         self.eta = np.where(keep, self.eta, eta1)
         self.deta = np.where(keep, self.deta, deta1)
-        self._r_prev = None if restart else r0
+        upd = accepted & moving & ~self.failed
+        self._r_prev = np.where(upd[:, None], r0, self._r_prev)
+        self._tau_prev = np.where(upd, tau, self._tau_prev)
+        self._has_prev |= upd
         self._r0 = np.where(keep, r0, r1)
-        self._track(q1, tau)
+        # grow a refined step back after a few easy steps
+        self._easy = np.where(upd & converged, self._easy + 1, 0)
+        grow = (self._easy >= 4) & (self._hs < self.h)
+        self._hs = np.where(grow, np.minimum(self.h, 2.0 * self._hs), self._hs)
+        self._easy = np.where(grow, 0, self._easy)
+        self._track(_mv(self.system.Phi, self.eta), np.where(upd, tau, 0.0))
         self.stats.substeps += 1
-        return p, w0, w1, r0, r1, eta0, deta0
+        return Step(t0, np.where(accepted, t1, t0), dissip, eta0, deta0, r0, self._r0.copy()), accepted
 
-    def _newton(self, idx, t1, base_e, base_d, w1, r1):
+    def _newton(self, idx, hub, base_e, base_d, w1, r1):
         """Newton on R(r1) = r1 - rho(base + W r1) for the samples idx; returns (r1, converged)."""
         s = self.system
+        w, a = hub
         ok = np.zeros(idx.size, bool)
         eye = np.eye(self.n)
+        D_deta = w[:, None, None] * s.Ghat[idx]  # d rho / d eta'
+        D_lin = (w**2)[:, None, None] * eye + 0.5 * a[:, None, None] * s.Ghat[idx]
         for _ in range(self.max_newton):
             eta1 = base_e + w1[..., 0] * r1
             deta1 = base_d + w1[..., 1] * r1
-            r_new, q1 = self.rho(t1, "left", eta1, deta1, idx)
-            R = r1 - r_new
-            w, a = self._hub(t1, "left", idx)
-            D_eta = (w**2)[:, None, None] * eye + 0.5 * a[:, None, None] * s.Ghat[idx]
-            if self.model.nonlinear:
-                D_eta = D_eta - s.PhiT[idx] @ tangent(self.model, q1) @ s.Phi[idx]
-            D_deta = w[:, None, None] * s.Ghat[idx]
+            r_new, q1 = self.rho(hub, eta1, deta1, idx)
+            D_eta = D_lin - s.PhiT[idx] @ tangent(self.model, q1) @ s.Phi[idx] if self.model.nonlinear else D_lin
             J = eye - D_eta * w1[:, None, :, 0] - D_deta * w1[:, None, :, 1]
             with np.errstate(all="ignore"):
                 try:
-                    dr = np.linalg.solve(J, R[..., None])[..., 0]
+                    dr = np.linalg.solve(J, (r1 - r_new)[..., None])[..., 0]
                 except np.linalg.LinAlgError:
                     break
             r1 = r1 - dr
-            err = self._energy_norm(w1[..., 0] * dr, w1[..., 1] * dr, idx)
-            scale = self._energy_norm(eta1, deta1, idx) + self._energy_norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)
+            err = self._norm(w1[..., 0] * dr, w1[..., 1] * dr, idx)
+            scale = self._norm(eta1, deta1, idx) + self._norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)
             ok = np.isfinite(err) & (err <= self.rtol * scale)
             if ok.all():
                 break
@@ -259,43 +296,71 @@ class Stepper:
 
     def _track(self, q1, tau):
         """Validity (largest slope and rotation) and the Eq. 37 integrand, at step ends."""
-        from .model import _strains  # local: strains at quadrature points
-
-        s = _strains(self.model, q1)
+        s = strains(self.model, q1)
         alive = ~self.failed
         st = self.stats
         st.max_slope = np.where(alive, np.maximum(st.max_slope, np.abs(s[..., 1]).max(axis=(1, 2))), st.max_slope)
         st.max_rotation = np.where(alive, np.maximum(st.max_rotation, np.abs(s[..., 3]).max(axis=(1, 2))), st.max_rotation)
-        n2 = (q1**2).sum(-1)
-        n2_prev = (self._q_end**2).sum(-1)
+        n2, n2_prev = (q1**2).sum(-1), (self._q_end**2).sum(-1)
         st.q_norm2_integral = st.q_norm2_integral + np.where(alive, 0.5 * tau * (n2 + n2_prev), 0.0)
         self._q_end = q1
-        too_far = alive & (np.abs(q1).max(-1) > 10.0 * self.model.length)  # far past any physical deflection
+        # a deflection of ten lengths is past anything physical: call it divergence
+        too_far = alive & (np.abs(q1).max(-1) > 10.0 * self.model.length)
         self._fail(np.flatnonzero(too_far), self.t, diverged=True)
 
     # -- dense output ---------------------------------------------------------------------
-    def _dense(self, t0, t1, tk, p_step, w0_unused, r0, r1, eta0, deta0):
-        """Probe values at instant tk for samples with t0 < tk <= t1; NaN-free only there. (B, n_p)."""
-        tau = np.clip(tk - t0, 0.0, np.maximum(t1 - t0, 0.0))
-        h = np.where(t1 > t0, t1 - t0, 1.0)[:, None]
-        p = self._prop(tau)
-        g = (tau[:, None, None] * p.P0 - p.P2) / h[..., None]  # weight of (r1 - r0)
-        dr = r1 - r0
-        eta = p.E00 * eta0 + p.E01 * deta0 + p.P0[..., 0] * r0 + g[..., 0] * dr
-        deta = p.E10 * eta0 + p.E11 * deta0 + p.P0[..., 1] * r0 + g[..., 1] * dr
-        x = np.where(self._probe_vel[None, :, None], deta[:, None, :], eta[:, None, :])
+    def _project(self, eta, deta) -> np.ndarray:
+        x = np.where(self._vel[None, :, None], deta[:, None, :], eta[:, None, :])
         return np.einsum("bpm,bpm->bp", self._P, x)
 
     def probe_now(self) -> np.ndarray:
-        x = np.where(self._probe_vel[None, :, None], self.deta[:, None, :], self.eta[:, None, :])
-        return np.einsum("bpm,bpm->bp", self._P, x)
+        """Probe values of the current state, (B, n_p)."""
+        return self._project(self.eta, self.deta)
+
+    def _dense(self, st: Step, tk: float) -> np.ndarray:
+        """Probe values at instant tk from the step's exact propagators, (B, n_p)."""
+        span = np.maximum(st.t1 - st.t0, 0.0)
+        tau = np.clip(tk - st.t0, 0.0, span)
+        h = np.where(span > 0, span, 1.0)[:, None, None]
+        p = self._prop(tau, st.dissip)
+        g = (tau[:, None, None] * p.P0 - p.P2) / h  # weight of (r1 - r0)
+        dr = st.r1 - st.r0
+        eta = p.E00 * st.eta0 + p.E01 * st.deta0 + p.P0[..., 0] * st.r0 + g[..., 0] * dr
+        deta = p.E10 * st.eta0 + p.E11 * st.deta0 + p.P0[..., 1] * st.r0 + g[..., 1] * dr
+        return self._project(eta, deta)
+
+    def _dense_weights(self, offsets: tuple, dissip: bool) -> np.ndarray:
+        """Probe weights of (eta0, eta0', r0, r1 - r0) at the offsets of a uniform step, (B, m n_p, 4 n)."""
+        key = (offsets, dissip)
+        if key not in self._dense_cache:
+            if len(self._dense_cache) > 16:
+                self._dense_cache.clear()
+            rows = []
+            for tau in offsets:
+                p = propagate(self.system.omega, self._damping(self.h, dissip), tau)
+                g = (tau * p.P0 - p.P2) / self.h
+                disp = np.concatenate([p.E00, p.E01, p.P0[..., 0], g[..., 0]], -1)  # (B, 4n)
+                vel = np.concatenate([p.E10, p.E11, p.P0[..., 1], g[..., 1]], -1)
+                coef = np.where(self._vel[None, :, None], vel[:, None, :], disp[:, None, :])  # (B, n_p, 4n)
+                rows.append(coef * np.tile(self._P, (1, 1, 4)))
+            self._dense_cache[key] = np.concatenate(rows, axis=1)
+        return self._dense_cache[key]
+
+    def _dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
+        """All outputs of a uniform step (every sample from the same t0 over h), (m, B, n_p)."""
+        offsets = tuple(np.round(times - st.t0[0], 12))
+        x = np.concatenate([st.eta0, st.deta0, st.r0, st.r1 - st.r0], -1)
+        val = _mv(self._dense_weights(offsets, False), x)
+        if st.dissip.any():
+            val = np.where(st.dissip[:, None], _mv(self._dense_weights(offsets, True), x), val)
+        return np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1)
 
     # -- public -----------------------------------------------------------------------------
     def advance(self, t_target: float, out_times=(), callback: Callable | None = None) -> np.ndarray:
-        """Integrate to t_target; returns probes at `out_times` in (t, t_target], shape (K, B, n_p)."""
+        """Integrate to t_target [s]; probes at `out_times` in (t, t_target], shape (K, B, n_p)."""
         out_times = np.asarray(out_times, float)
-        out = np.full((out_times.size, self.B, len(self._probe_names)), np.nan)
-        bps = np.asarray(self.law.breakpoints(), float).reshape(self.B, -1) if self.B else None
+        out = np.full((out_times.size, self.B, len(self.probe_names)), np.nan)
+        bps = self._bps
         eps = 1e-12 * max(1.0, abs(t_target))
         k_next = int(np.searchsorted(out_times, self.t + eps, side="left"))
         t_start = self.t
@@ -305,35 +370,35 @@ class Stepper:
             T1 = t_target if i == n_steps - 1 else t_start + (i + 1) * self.h
             cur = np.full(self.B, self.t)
             k_end = int(np.searchsorted(out_times, T1 + eps, side="right"))
+            ks = np.arange(k_next, k_end)
             while np.any(cur < T1 - eps):
-                if bps.size:
-                    later = np.where(bps > cur[:, None] + eps, bps, np.inf).min(-1)
-                    # a breakpoint within eps of the step end becomes the step end, exactly, so
-                    # that the one-sided law values at the step end are the right ones
-                    nxt = np.where(later <= T1 + eps, later, T1)
-                    at_bp = np.any(np.abs(bps - cur[:, None]) <= eps, axis=-1)
-                else:
-                    nxt = np.full(self.B, T1)
-                    at_bp = np.zeros(self.B, bool)
+                later = np.where(bps > cur[:, None] + eps, bps, np.inf).min(-1, initial=np.inf)
+                nxt = np.minimum(cur + self._hs, T1)
+                # a breakpoint within eps of the step end becomes the step end, exactly, so
+                # that the one-sided law values there are the right ones
+                nxt = np.where(later <= nxt + eps, later, nxt)
+                nxt = np.where(T1 - nxt <= eps, T1, nxt)
                 nxt = np.where(cur >= T1 - eps, cur, nxt)  # samples already at the step end wait
-                p, w0, w1, r0, r1, eta0, deta0 = self._substep(cur, nxt, restart=bool(at_bp.any()))
-                for k in range(k_next, k_end):
-                    tk = out_times[k]
-                    inside = (tk > cur + eps) & (tk <= nxt + eps)
-                    if inside.any():
-                        val = self._dense(cur, nxt, tk, p, w0, r0, r1, eta0, deta0)
-                        out[k] = np.where(inside[:, None], val, out[k])
+                st, accepted = self._substep(cur, nxt)
+                done = st.t1  # where each sample now is
+                uniform = accepted.all() and np.all(cur == self.t) and np.all(done == T1) and abs(T1 - self.t - self.h) <= eps
+                if ks.size and uniform:
+                    out[ks] = self._dense_uniform(st, out_times[ks])
+                else:
+                    for k in ks:
+                        inside = (out_times[k] > cur + eps) & (out_times[k] <= done + eps) & (done > cur)
+                        if inside.any():
+                            out[k] = np.where(inside[:, None], self._dense(st, out_times[k]), out[k])
                 # restart with the right limit of the law where a breakpoint was reached
-                hit = np.any(np.abs(bps - nxt[:, None]) <= eps, axis=-1) & (nxt > cur) if bps.size else None
-                if hit is not None and hit.any():
-                    r_right, _ = self.rho(nxt, "right", self.eta, self.deta)
+                hit = np.any(np.abs(bps - done[:, None]) <= eps, axis=-1) & (done > cur)
+                if hit.any():
+                    r_right, _ = self.rho(self._hub(done, "right"), self.eta, self.deta)
                     self._r0 = np.where(hit[:, None] & ~self.failed[:, None], r_right, self._r0)
-                    self._r_prev = None
-                cur = np.where(nxt >= T1 - eps, T1, nxt)
+                    self._has_prev &= ~hit
+                cur = np.where(done >= T1 - eps, T1, done)
             k_next = k_end
             self.t = T1
             self.stats.steps += 1
             if callback is not None:
                 callback(self)
-        out[:, self.failed] = np.where(np.isfinite(out[:, self.failed]), out[:, self.failed], np.nan)
         return out

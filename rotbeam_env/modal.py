@@ -12,7 +12,7 @@ import numpy as np
 import scipy.linalg
 
 from . import assembly
-from .model import BeamModel, centrifugal_load, internal_force, stiffness, tangent
+from .model import BeamModel, centrifugal_load, internal_force, stiffness, tangent, tangential_load
 
 
 class Modes(NamedTuple):
@@ -109,3 +109,31 @@ def rotating_frequencies(
         frac = np.take_along_axis(frac, near, axis=-1)
     kinds = np.where(frac > 0.5, "axial", "bending")
     return Spectrum(freq[:, :count], kinds[:, :count])
+
+
+class ModalSystem(NamedTuple):
+    """Per-sample modal data; B samples, n modes."""
+
+    omega: np.ndarray  # (B, n) [rad/s]
+    c: np.ndarray  # (B, n) modal damping eta1 + eta2 omega^2 [1/s]
+    Phi: np.ndarray  # (B, n, n)
+    PhiT: np.ndarray  # (B, n, n)
+    Ghat: np.ndarray  # (B, n, n) skew
+    fA: np.ndarray  # (B, n) Phi^T f_A
+    fT: np.ndarray  # (B, n) Phi^T f_T
+    rayleigh: np.ndarray  # (B, 2) eta1 [1/s], eta2 [s]
+
+
+def modal_system(model: BeamModel, k_v, k_theta, alpha, zeta: tuple[float, float]) -> ModalSystem:
+    """Modal data for B samples with their own springs k_v, k_theta and clamping angle alpha."""
+    K = stiffness(model, k_v, k_theta)
+    B = max(K.shape[0], np.size(alpha))
+    K = np.broadcast_to(K, (B,) + K.shape[1:])
+    md = modes(model.M, K)
+    eta1, eta2 = rayleigh_coefficients(md.omega[:, 0], md.omega[:, 1], *zeta)
+    c = eta1[:, None] + eta2[:, None] * md.omega**2
+    PhiT = np.ascontiguousarray(np.swapaxes(md.Phi, -1, -2))
+    alpha = np.broadcast_to(np.asarray(alpha, float), (B,))
+    fA = (PhiT @ centrifugal_load(model, alpha)[..., None])[..., 0]
+    fT = (PhiT @ tangential_load(model, alpha)[..., None])[..., 0]
+    return ModalSystem(md.omega, c, md.Phi, PhiT, PhiT @ model.G @ md.Phi, fA, fT, np.stack([eta1, eta2], -1))

@@ -168,7 +168,7 @@ def tangential_load(model: BeamModel, alpha) -> np.ndarray:
     return L.mVX + R0 * (np.cos(a) * L.mV + np.sin(a) * L.mU) + L.iT
 
 
-def _strains(model: BeamModel, q: np.ndarray) -> np.ndarray:
+def strains(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """Generalised strains at every quadrature point, (B, n_e, n_q, 4), from free dofs q (B, n)."""
     T = model.strain_map
     flat = q @ T[0] if T.shape[0] == 1 else np.matmul(q[:, None, :], T)[:, 0]
@@ -184,7 +184,7 @@ def nonlinear_energy(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """Non-linear strain energy U3 (+ U4) [J] of free dofs q (B, n); (B,)."""
     if not model.nonlinear:
         return np.zeros(q.shape[:-1])
-    e = energy(_strains(model, q), _constants(model), model.quartic)
+    e = energy(strains(model, q), _constants(model), model.quartic)
     return model.Le * np.einsum("beq,q->b", e, model.wq)
 
 
@@ -192,7 +192,7 @@ def internal_force(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """f_nl(q) = dU_nl/dq [N], (B, n) (physics.md §6.3)."""
     if not model.nonlinear:
         return np.zeros_like(q)
-    g = gradient(_strains(model, q), _constants(model), model.quartic)  # (B, n_e, n_q, 4)
+    g = gradient(strains(model, q), _constants(model), model.quartic)  # (B, n_e, n_q, 4)
     g = (g * (model.Le * model.wq)[:, None]).reshape(q.shape[:-1] + (-1,))
     T = model.strain_map
     return g @ T[0].T if T.shape[0] == 1 else np.matmul(T, g[..., None])[..., 0]
@@ -203,8 +203,12 @@ def tangent(model: BeamModel, q: np.ndarray) -> np.ndarray:
     B = q.shape[0]
     if not model.nonlinear:
         return np.zeros((B, model.n, model.n))
-    H = hessian(_strains(model, q), _constants(model), model.quartic)  # (B, n_e, n_q, 4, 4)
-    H = H * (model.Le * model.wq)[:, None, None]
-    Bop = np.broadcast_to(model.B, (B,) + model.B.shape[1:])
-    Ke = np.einsum("bqki,beqkl,bqlj->beij", Bop, H, Bop, optimize=True)
-    return assembly.matrix(Ke, model.n_elem)[:, model.free][:, :, model.free]
+    H = hessian(strains(model, q), _constants(model), model.quartic)  # (B, n_e, n_q, 4, 4)
+    H = (H * (model.Le * model.wq)[:, None, None]).reshape(B, -1, 4, 4)
+    T = model.strain_map.reshape(model.strain_map.shape[0], model.n, -1, 4)  # (S, n, P, 4)
+    if T.shape[0] == 1:
+        T = T[0]
+        HT = np.einsum("bpkl,mpl->bpkm", H, T)
+        return np.einsum("npk,bpkm->bnm", T, HT)
+    HT = np.einsum("bpkl,bmpl->bpkm", H, T)
+    return np.einsum("bnpk,bpkm->bnm", T, HT)

@@ -168,6 +168,7 @@ def simulate(
         bar.close()
     wall = time.perf_counter() - start
     out = np.concatenate([first[None], out], axis=0)  # (K, B, n_p)
+    out[t_out[:, None] > stepper.t_fail[None, :]] = np.nan  # a failed sample's state is frozen: no output
     psi, psi_dot, psi_ddot = law.evaluate(t_out[:, None], side="right")
     st = stepper.stats
     sim = Simulation(

@@ -1,0 +1,205 @@
+"""`rotbeam` command line: modes, simulate, campbell (every command: --help, --set KEY=VALUE, CONFIG)."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .config import ConfigError, load_config
+
+
+class UsageError(ValueError):
+    """A bad command-line value; reported without a traceback."""
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", nargs="?", default=None, help="YAML config file (default: the paper's beam, configs/paper.yaml)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set beam.elements=40 (repeatable)")
+
+
+def _params(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise UsageError(f"--law-param {item!r} is not of the form K=V")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise UsageError(f"--law-param {key} = {value!r} is not a number") from None
+    return out
+
+
+def _atomic_write(path: Path, write) -> None:
+    """Write through a temporary file in the same folder, then rename: never a half-written file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+DEFAULT_LAW_PARAMS = {"eq38": {"A": 5.0}, "eq39": {"psi0": 2.0, "T0": 2.0}, "cycloidal": {"psi0": 2.0, "T0": 2.0},
+                      "spinup": {"omega_s": 6.0, "t_s": 15.0}, "constant": {"omega": 1.0}}
+
+
+def cmd_modes(args) -> int:
+    from .modal import rotating_frequencies
+    from .simulate import model_from_config, springs
+
+    cfg = load_config(args.config, args.overrides)
+    if args.count < 1:
+        raise UsageError(f"--count = {args.count} is not admissible: must be an integer >= 1")
+    if not np.isfinite(args.omega):
+        raise UsageError(f"--omega = {args.omega} is not admissible: must be a finite number")
+    model = model_from_config(cfg)
+    kv, kt = springs(cfg, model)
+    count = min(args.count, model.n)
+    spec = rotating_frequencies(model, args.omega, kv, kt, cfg.beam.clamp_angle, count=count, gyroscopic=args.gyroscopic)
+    f, kinds = spec.frequencies_hz[0], spec.kinds[0]
+    if args.json:
+        print(json.dumps({"omega_rad_s": args.omega, "gyroscopic": args.gyroscopic,
+                          "frequencies_hz": [float(x) for x in f], "kinds": [str(k) for k in kinds]}))
+    else:
+        print(f"modes at hub speed {args.omega:g} rad/s{' (gyroscopic)' if args.gyroscopic else ''}:")
+        for i, (x, k) in enumerate(zip(f, kinds), 1):
+            print(f"  {i:3d}  {x:12.4f} Hz  {k}")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from .laws import LAWS, make_law
+    from .simulate import ValidityWarning, simulate
+
+    cfg = load_config(args.config, args.overrides)
+    if args.law not in LAWS:
+        raise UsageError(f"--law {args.law!r} is unknown; known laws: {', '.join(sorted(LAWS))}")
+    params = {**DEFAULT_LAW_PARAMS.get(args.law, {}), **_params(args.law_param)}
+    if args.law == "eq39" and args.variant:
+        params["variant"] = args.variant
+    law = make_law(args.law, **params)
+    if not (np.isfinite(args.t_end) and args.t_end > 0):
+        raise UsageError(f"--t-end = {args.t_end} is not admissible: must be a finite number > 0")
+    if not (np.isfinite(args.dt_out) and 0 < args.dt_out <= args.t_end):
+        raise UsageError(f"--dt-out = {args.dt_out} is not admissible: must be in (0, t-end]")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ValidityWarning)
+        sim = simulate(cfg, law, args.t_end, args.dt_out, progress=None)
+    for w in caught:
+        print(f"rotbeam: warning: {w.message}", file=sys.stderr)
+    summary = sim.summary()
+    summary.update({"law": args.law, "law_params": {k: v for k, v in params.items()}, "t_end": args.t_end,
+                    "dt_out": args.dt_out, "failed_at": [float(x) for x in sim.t_fail[np.isfinite(sim.t_fail)]]})
+    if args.out:
+        out = Path(args.out)
+        meta = json.dumps({"config": cfg.to_dict(), **summary}, default=float)
+        _atomic_write(out, lambda tmp: np.savez(open(tmp, "wb"), t=sim.t, tip_v=sim.tip_v[:, 0], tip_u=sim.tip_u[:, 0],
+                                                 psi=sim.psi[:, 0], psi_dot=sim.psi_dot[:, 0], psi_ddot=sim.psi_ddot[:, 0],
+                                                 meta=np.array(meta)))
+    if args.plot:
+        from .plots import tip_history
+
+        _atomic_write(Path(args.plot), lambda tmp: tip_history(sim, title=f"{args.law} {params}").savefig(tmp, dpi=120, format="png"))
+    if args.json:
+        print(json.dumps(summary, default=float))
+    else:
+        print(f"simulated {args.t_end:g} s of law {args.law} in {sim.wall_s:.3f} s ({summary['steps']} steps of {sim.dt * 1e3:g} ms)")
+        print(f"tip_v in [{summary['tip_v_min']:.6e}, {summary['tip_v_max']:.6e}] m; largest slope {summary['max_slope']:.3g} rad")
+        for name in ("out", "plot"):
+            if getattr(args, name):
+                print(f"wrote {getattr(args, name)}")
+    return 1 if summary["failed"] else 0
+
+
+def cmd_campbell(args) -> int:
+    from .modal import rotating_frequencies
+    from .simulate import model_from_config, springs
+
+    cfg = load_config(args.config, args.overrides)
+    if not (np.isfinite(args.omega_max) and args.omega_max > 0):
+        raise UsageError(f"--omega-max = {args.omega_max} is not admissible: must be a finite number > 0")
+    if args.points < 2:
+        raise UsageError(f"--points = {args.points} is not admissible: must be an integer >= 2")
+    model = model_from_config(cfg)
+    kv, kt = springs(cfg, model)
+    speeds = np.linspace(0.0, args.omega_max, args.points)
+    count = min(args.count, model.n)
+    rows = [rotating_frequencies(model, w, kv, kt, cfg.beam.clamp_angle, count=count, gyroscopic=args.gyroscopic) for w in speeds]
+    freqs = np.array([r.frequencies_hz[0] for r in rows])
+    kinds = [[str(k) for k in r.kinds[0]] for r in rows]
+    data = {"omega_rad_s": speeds.tolist(), "frequencies_hz": freqs.tolist(), "kinds": kinds}
+    if args.data:
+        _atomic_write(Path(args.data), lambda tmp: Path(tmp).write_text(json.dumps(data)))
+    if args.out:
+        from .plots import campbell
+
+        _atomic_write(Path(args.out), lambda tmp: campbell(speeds, freqs, kinds).savefig(tmp, dpi=120, format="png"))
+    if args.json:
+        print(json.dumps(data))
+    else:
+        print("omega[rad/s] " + " ".join(f"f{i + 1}[Hz]".rjust(11) for i in range(count)))
+        for w, f in zip(speeds, freqs):
+            print(f"{w:12.3f} " + " ".join(f"{x:11.3f}" for x in f))
+        if args.out:
+            print(f"wrote {args.out}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rotbeam", description="Rotating non-linear thin-walled composite beam (Piovan & Sampaio): "
+                                "modal analysis, transient simulation under a hub law, Campbell diagrams. SI units.")
+    sub = p.add_subparsers(dest="command", required=True)
+    m = sub.add_parser("modes", help="natural frequencies about the pre-stressed state at a hub speed")
+    _common(m)
+    m.add_argument("--omega", type=float, default=0.0, help="hub speed [rad/s] (default 0)")
+    m.add_argument("--count", type=int, default=6, help="number of modes (default 6)")
+    m.add_argument("--gyroscopic", action="store_true", help="keep the Coriolis coupling (quadratic eigenproblem)")
+    m.add_argument("--json", action="store_true", help="print JSON: frequencies_hz (ascending), kinds")
+    m.set_defaults(func=cmd_modes)
+    s = sub.add_parser("simulate", help="transient response from rest under a hub rotation law")
+    _common(s)
+    s.add_argument("--law", required=True, help="eq38 | eq39 | cycloidal | spinup | constant")
+    s.add_argument("--law-param", action="append", default=[], metavar="K=V",
+                   help="law parameter, e.g. A=5 (eq38), psi0=2 T0=2 (eq39, cycloidal), omega_s=6 t_s=15 (spinup), omega=1 (constant)")
+    s.add_argument("--variant", choices=["printed", "periodic2T"], default=None, help="eq39 variant (default printed)")
+    s.add_argument("--t-end", type=float, required=True, help="end time [s]")
+    s.add_argument("--dt-out", type=float, default=1e-3, help="output interval [s] (default 1e-3)")
+    s.add_argument("--out", help="write t, tip_v, tip_u, psi, psi_dot, psi_ddot (and meta) to FILE.npz")
+    s.add_argument("--plot", help="write a PNG plot of the tip displacement")
+    s.add_argument("--json", action="store_true", help="print a JSON summary (tip_v_min, tip_v_max, wall_s, steps, ...)")
+    s.set_defaults(func=cmd_simulate)
+    c = sub.add_parser("campbell", help="Campbell diagram: frequencies against hub speed")
+    _common(c)
+    c.add_argument("--omega-max", type=float, required=True, help="largest hub speed [rad/s]")
+    c.add_argument("--points", type=int, default=21, help="number of hub speeds (default 21)")
+    c.add_argument("--count", type=int, default=6, help="number of modes (default 6)")
+    c.add_argument("--gyroscopic", action="store_true", help="keep the Coriolis coupling")
+    c.add_argument("--out", help="write the diagram as PNG")
+    c.add_argument("--data", help="write the data as JSON")
+    c.add_argument("--json", action="store_true", help="print the data as JSON")
+    c.set_defaults(func=cmd_campbell)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, UsageError, ValueError) as err:
+        print(f"rotbeam: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,39 @@
+"""Figures people look at: tip-displacement histories and Campbell diagrams (matplotlib, Agg)."""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def tip_history(sim, title: str = ""):
+    """Tip lateral displacement v(L, t) [mm] with the hub acceleration psi'' on a second axis."""
+    fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    ax.plot(sim.t, 1e3 * sim.tip_v, lw=0.9, color="C0")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("tip lateral displacement v(L, t) [mm]", color="C0")
+    ax.grid(alpha=0.3)
+    ax2 = ax.twinx()
+    ax2.plot(sim.t, sim.psi_ddot, lw=0.8, color="C3", alpha=0.6)
+    ax2.set_ylabel("hub acceleration [rad/s²]", color="C3")
+    ax.set_title(title)
+    return fig
+
+
+def campbell(speeds: np.ndarray, freqs: np.ndarray, kinds) -> plt.Figure:
+    """Frequencies [Hz] against hub speed [rad/s]; bending solid, axial dashed; the 1x per-rev line."""
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    kinds = np.asarray(kinds)
+    for j in range(freqs.shape[1]):
+        axial = np.mean(kinds[:, j] == "axial") > 0.5
+        ax.plot(speeds, freqs[:, j], "--" if axial else "-", color="C1" if axial else "C0",
+                label=("axial" if axial else "bending") if j == 0 or axial != (np.mean(kinds[:, j - 1] == "axial") > 0.5) else None)
+    ax.plot(speeds, speeds / (2 * np.pi), ":", color="k", lw=0.8, label="1 per rev")
+    ax.set_xlabel("hub speed [rad/s]")
+    ax.set_ylabel("frequency [Hz]")
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
