@@ -24,5 +24,5 @@ model:
   strain: full         # full (cubic + quartic terms) or cubic
 integrator:
   dt: auto             # time step [s]: auto or a number > 0
-  rtol: 1.0e-8         # relative tolerance [-], in (0, 1)
+  rtol: 1.0e-6         # tolerance of the end-of-step solve [-], in (0, 1)
   max_iter: 8          # iterations per step [-], integer >= 1

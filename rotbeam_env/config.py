@@ -225,7 +225,7 @@ class IntegratorConfig:
 
     SECTION: ClassVar[str] = "integrator"
     dt: float | Literal["auto"] = "auto"  # time step [s]; "auto": chosen by the integrator
-    rtol: float = 1e-8  # relative tolerance [-]
+    rtol: float = 1e-6  # relative tolerance of the end-of-step solve [-]
     max_iter: int = 8  # maximum (Newton or fixed-point) iterations per step [-]
 
     def __post_init__(self) -> None:

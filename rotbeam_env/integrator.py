@@ -77,7 +77,7 @@ class Stepper:
     system: ModalSystem
     law: object
     h: float
-    rtol: float = 1e-8
+    rtol: float = 1e-6
     max_fixed_point: int = 6
     max_newton: int = 12
     probes: dict = field(default_factory=dict)
@@ -299,8 +299,8 @@ class Stepper:
         s = strains(self.model, q1)
         alive = ~self.failed
         st = self.stats
-        st.max_slope = np.where(alive, np.maximum(st.max_slope, np.abs(s[..., 1]).max(axis=(1, 2))), st.max_slope)
-        st.max_rotation = np.where(alive, np.maximum(st.max_rotation, np.abs(s[..., 3]).max(axis=(1, 2))), st.max_rotation)
+        st.max_slope = np.where(alive, np.maximum(st.max_slope, np.abs(s[:, 1]).max(-1)), st.max_slope)
+        st.max_rotation = np.where(alive, np.maximum(st.max_rotation, np.abs(s[:, 3]).max(-1)), st.max_rotation)
         n2, n2_prev = (q1**2).sum(-1), (self._q_end**2).sum(-1)
         st.q_norm2_integral = st.q_norm2_integral + np.where(alive, 0.5 * tau * (n2 + n2_prev), 0.0)
         self._q_end = q1

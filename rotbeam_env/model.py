@@ -35,10 +35,10 @@ class BeamModel:
     loads: element.LoadBasis  # each (S, n)
     B: np.ndarray  # (S, n_q, 4, 6) strain operator
     wq: np.ndarray  # (n_q,) quadrature weights on [0, 1]
-    constants: Constants  # each (S, 1, 1)
+    constants: Constants  # each (S, 1)
     k_auto: float  # 10^2 max_i K_ii of the assembled elastic K (physics.md §7)
     rhoA: np.ndarray  # (S,)
-    strain_map: np.ndarray  # (S, n, n_e*n_q*4): free dofs -> strains at every quadrature point
+    strain_map: np.ndarray  # (S, n, 4*P): free dofs -> strains (component-major) at the P = n_e*n_q points
 
     @property
     def Le(self) -> float:
@@ -103,7 +103,7 @@ def build_model(
     eb = bool(np.isinf(sec["GAs"]).all())
     shear = np.where(np.isinf(sec["GAs"]), 0.0, sec["GAs"])
     gi = np.where(np.isinf(sec["GAs"]), 0.0, sec["GI"])
-    col = lambda a: np.asarray(a, float).reshape(-1, 1, 1)  # noqa: E731  (S,) -> (S,1,1)
+    col = lambda a: np.asarray(a, float).reshape(-1, 1)  # noqa: E731  (S,) -> (S, 1), against (B, P)
     return BeamModel(
         n_elem=n_elem,
         length=float(length),
@@ -138,7 +138,8 @@ def _strain_map(Bop: np.ndarray, n_elem: int, free: np.ndarray) -> np.ndarray:
     dofs = assembly.element_dofs(n_elem)
     for j in range(6):  # loop over the six local dofs only
         T[:, dofs[:, j], np.arange(n_elem)] += Bop[:, None, :, :, j]
-    return T[:, free].reshape(S, free.size, -1)
+    # component-major layout (n, 4, P): each strain component is contiguous over the points
+    return np.moveaxis(T[:, free].reshape(S, free.size, n_elem * nq, 4), -1, -2).reshape(S, free.size, -1).copy()
 
 
 def stiffness(model: BeamModel, k_v, k_theta) -> np.ndarray:
@@ -169,31 +170,30 @@ def tangential_load(model: BeamModel, alpha) -> np.ndarray:
 
 
 def strains(model: BeamModel, q: np.ndarray) -> np.ndarray:
-    """Generalised strains at every quadrature point, (B, n_e, n_q, 4), from free dofs q (B, n)."""
+    """Generalised strains (a, c, b, t) at the P = n_e n_q quadrature points, (B, 4, P), from q (B, n)."""
     T = model.strain_map
     flat = q @ T[0] if T.shape[0] == 1 else np.matmul(q[:, None, :], T)[:, 0]
-    return flat.reshape(q.shape[:-1] + (model.n_elem, model.wq.size, 4))
+    return flat.reshape(q.shape[:-1] + (4, -1))
 
 
-def _constants(model: BeamModel) -> Constants:
-    # (S, 1, 1) -> broadcast against (B, n_e, n_q)
-    return model.constants
+def _weights(model: BeamModel) -> np.ndarray:
+    """Quadrature weights L_e w_q of the P points (element-major, as the strain map), (P,)."""
+    return np.tile(model.Le * model.wq, model.n_elem)
 
 
 def nonlinear_energy(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """Non-linear strain energy U3 (+ U4) [J] of free dofs q (B, n); (B,)."""
     if not model.nonlinear:
         return np.zeros(q.shape[:-1])
-    e = energy(strains(model, q), _constants(model), model.quartic)
-    return model.Le * np.einsum("beq,q->b", e, model.wq)
+    return energy(strains(model, q), model.constants, model.quartic) @ _weights(model)
 
 
 def internal_force(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """f_nl(q) = dU_nl/dq [N], (B, n) (physics.md §6.3)."""
     if not model.nonlinear:
         return np.zeros_like(q)
-    g = gradient(strains(model, q), _constants(model), model.quartic)  # (B, n_e, n_q, 4)
-    g = (g * (model.Le * model.wq)[:, None]).reshape(q.shape[:-1] + (-1,))
+    g = gradient(strains(model, q), model.constants, model.quartic) * _weights(model)  # (B, 4, P)
+    g = g.reshape(q.shape[:-1] + (-1,))
     T = model.strain_map
     return g @ T[0].T if T.shape[0] == 1 else np.matmul(T, g[..., None])[..., 0]
 
@@ -203,12 +203,10 @@ def tangent(model: BeamModel, q: np.ndarray) -> np.ndarray:
     B = q.shape[0]
     if not model.nonlinear:
         return np.zeros((B, model.n, model.n))
-    H = hessian(strains(model, q), _constants(model), model.quartic)  # (B, n_e, n_q, 4, 4)
-    H = (H * (model.Le * model.wq)[:, None, None]).reshape(B, -1, 4, 4)
-    T = model.strain_map.reshape(model.strain_map.shape[0], model.n, -1, 4)  # (S, n, P, 4)
+    H = hessian(strains(model, q), model.constants, model.quartic) * _weights(model)  # (B, 4, 4, P)
+    T = model.strain_map.reshape(model.strain_map.shape[0], model.n, 4, -1)  # (S, n, 4, P)
     if T.shape[0] == 1:
-        T = T[0]
-        HT = np.einsum("bpkl,mpl->bpkm", H, T)
-        return np.einsum("npk,bpkm->bnm", T, HT)
-    HT = np.einsum("bpkl,bmpl->bpkm", H, T)
-    return np.einsum("bnpk,bpkm->bnm", T, HT)
+        HT = np.einsum("bklp,mlp->bkpm", H, T[0])
+        return np.einsum("nkp,bkpm->bnm", T[0], HT)
+    HT = np.einsum("bklp,bmlp->bkpm", H, T)
+    return np.einsum("bnkp,bkpm->bnm", T, HT)

@@ -4,12 +4,15 @@ Batch: k_v, k_theta, alpha (B,) and a law of batch size B; scalars broadcast.
 """
 from __future__ import annotations
 
+import os
 import sys
+from concurrent.futures import ThreadPoolExecutor
 import time
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .config import Config, section_properties
 from .integrator import Stepper, modal_system
@@ -127,11 +130,13 @@ def simulate(
     sections=None,
     progress: bool | None = None,
     model: BeamModel | None = None,
+    workers: int | None = None,
 ) -> Simulation:
     """Integrate Eq. 28 from rest for B = law.batch_size samples over [0, t_end] [s].
 
     k_v, k_theta [N/m, N m/rad] and alpha [rad] default to the config's means; each may be (B,).
-    Outputs every dt_out [s] (t = 0 included) from the integrator's dense output.
+    Outputs every dt_out [s] (t = 0 included) from the integrator's dense output. `workers`
+    threads share a large batch (default: up to 2 for B >= 64); results do not depend on it.
     """
     if not (np.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end = {t_end} is not admissible: must be a finite number > 0")
@@ -148,37 +153,58 @@ def simulate(
             raise ValueError(f"hub.{name} = {val[~(np.isfinite(val) & (val > 0))][0]} is not admissible: must be a finite number > 0")
     h = step_size(config, dt_out)
     t_out = dt_out * np.arange(int(np.floor(t_end / dt_out + 1e-9)) + 1)
-    start = time.perf_counter()
-    system = modal_system(model, k_v, k_theta, alpha, tuple(config.damping.zeta))
-    stepper = Stepper(
-        model=model, system=system, law=law, h=h, rtol=config.integrator.rtol,
-        max_fixed_point=config.integrator.max_iter, probes=probes(model),
-    )
-    first = stepper.probe_now()
-    bar = None
     n_steps = int(np.ceil(t_end / h - 1e-6))
     if progress is None:
         progress = sys.stderr.isatty() and n_steps * B > 20000
+    bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=n_steps, unit="step", desc="simulate", leave=False)
-    out = stepper.advance(t_end, t_out[1:], callback=(lambda s: bar.update(1)) if bar else None)
+        bar = tqdm(total=n_steps * B, unit="sample-step", desc="simulate", leave=False, unit_scale=True)
+    start = time.perf_counter()
+
+    def run(idx: np.ndarray):
+        system = modal_system(model, k_v[idx], k_theta[idx], alpha[idx], tuple(config.damping.zeta))
+        stepper = Stepper(
+            model=model, system=system, law=law.take(idx), h=h, rtol=config.integrator.rtol,
+            max_fixed_point=config.integrator.max_iter, probes=probes(model),
+        )
+        first = stepper.probe_now()
+        out = stepper.advance(t_end, t_out[1:], callback=(lambda s: bar.update(idx.size)) if bar else None)
+        return np.concatenate([first[None], out], axis=0), stepper
+
+    # Samples are independent: a large batch runs as chunks on threads (numpy releases the
+    # GIL in its kernels), one per core, each chunk a batch of its own.
+    if workers is None:
+        workers = min(os.cpu_count() or 1, 2) if B >= 64 else 1
+    chunks = np.array_split(np.arange(B), max(1, min(workers, B)))
+    # The matrices are small (n ~ 60): BLAS threads only contend with each other and with
+    # the chunk threads (measured: a batched eigh 100x slower on a busy 2-core machine).
+    with threadpool_limits(limits=1, user_api="blas"):
+        if len(chunks) > 1:
+            with ThreadPoolExecutor(len(chunks)) as pool:
+                parts = list(pool.map(run, chunks))
+        else:
+            parts = [run(chunks[0])]
     if bar:
         bar.close()
     wall = time.perf_counter() - start
-    out = np.concatenate([first[None], out], axis=0)  # (K, B, n_p)
-    out[t_out[:, None] > stepper.t_fail[None, :]] = np.nan  # a failed sample's state is frozen: no output
+    out = np.concatenate([p[0] for p in parts], axis=1)  # (K, B, n_p)
+    steppers = [p[1] for p in parts]
+    cat = lambda f: np.concatenate([f(s) for s in steppers])  # noqa: E731
+    failed, diverged, t_fail = cat(lambda s: s.failed), cat(lambda s: s.diverged), cat(lambda s: s.t_fail)
+    out[t_out[:, None] > t_fail[None, :]] = np.nan  # a failed sample's state is frozen: no output
     psi, psi_dot, psi_ddot = law.evaluate(t_out[:, None], side="right")
-    st = stepper.stats
+    stat = lambda name: np.concatenate([getattr(s.stats, name) for s in steppers])  # noqa: E731
+    total = lambda name: int(sum(getattr(s.stats, name) for s in steppers))  # noqa: E731
     sim = Simulation(
         t=t_out, tip_v=out[..., 0], tip_u=out[..., 1], tip_v_dot=out[..., 2],
         psi=np.asarray(psi), psi_dot=np.asarray(psi_dot), psi_ddot=np.asarray(psi_ddot),
-        failed=stepper.failed.copy(), diverged=stepper.diverged.copy(), t_fail=stepper.t_fail.copy(),
-        max_slope=st.max_slope, max_rotation=st.max_rotation, q_norm2_integral=st.q_norm2_integral,
-        wall_s=wall, steps=st.steps, dt=h,
-        meta={"substeps": st.substeps, "evaluations": st.evaluations, "newton_sample_steps": st.newton_samples,
-              "valid_slope_limit": VALID_SLOPE},
+        failed=failed, diverged=diverged, t_fail=t_fail,
+        max_slope=stat("max_slope"), max_rotation=stat("max_rotation"), q_norm2_integral=stat("q_norm2_integral"),
+        wall_s=wall, steps=steppers[0].stats.steps, dt=h,
+        meta={"substeps": total("substeps"), "evaluations": total("evaluations"),
+              "newton_sample_steps": total("newton_samples"), "valid_slope_limit": VALID_SLOPE, "workers": len(chunks)},
     )
     if not sim.valid[~sim.failed].all():
         warnings.warn(

@@ -1,6 +1,7 @@
 """Non-linear strain-energy density of corrected Eq. 14, its gradient and Hessian in the strains.
 
-Generalised strains s = (a, c, b, t) = (u', v', theta', theta), last axis of size 4.
+Generalised strains s = (a, c, b, t) = (u', v', theta', theta) on axis -2 (size 4), points on
+the last axis: s has shape (..., 4, P), so that each component is a contiguous array.
 Energy per unit length e = e2 + e3 + e4 (physics.md §5):
     2 e2 = EA a^2 + EI b^2 + GA (c - t)^2                                     (quadratic: K, Eq. 24)
     2 e3 = EA (a^3 + a c^2) + 3 EI a b^2 - 2 GA (c - t) a t                   (cubic: the paper's U_DR)
@@ -18,7 +19,7 @@ import numpy as np
 
 
 class Constants(NamedTuple):
-    """Section constants J11E, J22E, J33E, J11G, J22G broadcastable to the strain points."""
+    """Section constants J11E, J22E, J33E, J11G, J22G broadcastable to s[..., 0, :]."""
 
     EA: np.ndarray
     EI: np.ndarray
@@ -28,8 +29,8 @@ class Constants(NamedTuple):
 
 
 def energy(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
-    """Non-linear energy density e3 (+ e4) [J/m], shape s.shape[:-1]."""
-    a, c, b, t = np.moveaxis(s, -1, 0)
+    """Non-linear energy density e3 (+ e4) [J/m], shape s[..., 0, :].shape."""
+    a, c, b, t = (s[..., i, :] for i in range(4))
     e = 0.5 * (k.EA * (a**3 + a * c**2) + 3.0 * k.EI * a * b**2 - 2.0 * k.GA * (c - t) * a * t)
     if quartic:
         e = e + 0.5 * (
@@ -42,25 +43,44 @@ def energy(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
     return e
 
 
+def _nonzero(x) -> bool:
+    return bool(np.any(x != 0))
+
+
 def gradient(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
-    """d e / d s, shape s.shape (physics.md §5 for the cubic part; quartic derived likewise)."""
-    a, c, b, t = np.moveaxis(s, -1, 0)
-    ga = 0.5 * k.EA * (3.0 * a**2 + c**2) + 1.5 * k.EI * b**2 - k.GA * (c - t) * t
-    gc = k.EA * a * c - k.GA * a * t
-    gb = 3.0 * k.EI * a * b
-    gt = -k.GA * a * (c - 2.0 * t)
+    """d e / d s, shape s.shape (physics.md §5 for the cubic part; quartic derived likewise).
+
+    This runs at every quadrature point of every sample each time the internal force is
+    evaluated, so common factors are shared and terms whose constant is zero (no shear in the
+    Euler-Bernoulli limit, EI4 = GI = 0 by default) are skipped.
+    """
+    a, c, b, t = (s[..., i, :] for i in range(4))
+    a2, c2, b2 = a * a, c * c, b * b
+    shear = _nonzero(k.GA)
+    ga = (0.5 * k.EA) * (3.0 * a2 + c2) + (1.5 * k.EI) * b2
+    gc = k.EA * (a * c)
+    gb = (3.0 * k.EI) * (a * b)
+    gt = np.zeros_like(a)
+    if shear:
+        ga = ga - k.GA * ((c - t) * t)
+        gc = gc - k.GA * (a * t)
+        gt = -k.GA * (a * (c - 2.0 * t))
     if quartic:
-        r2 = a**2 + c**2
-        ga = ga + 0.5 * k.EA * r2 * a + 1.5 * k.EI * a * b**2 + k.GA * a * t**2
-        gc = gc + 0.5 * k.EA * r2 * c + 0.5 * k.EI * b**2 * c
-        gb = gb + 0.5 * k.EI4 * b**3 + 0.5 * k.EI * b * (3.0 * a**2 + c**2) + k.GI * t**2 * b
-        gt = gt + k.GA * a**2 * t + k.GI * t * b**2
-    return np.stack([ga, gc, gb, gt], axis=-1)
+        half = (0.5 * k.EA) * (a2 + c2)
+        ga = ga + a * (half + (1.5 * k.EI) * b2 + (k.GA * (t * t) if shear else 0.0))
+        gc = gc + c * (half + (0.5 * k.EI) * b2)
+        gb = gb + b * ((0.5 * k.EI) * (3.0 * a2 + c2) + ((0.5 * k.EI4) * b2 if _nonzero(k.EI4) else 0.0))
+        if _nonzero(k.GI):
+            gb = gb + k.GI * (t * t) * b
+            gt = gt + k.GI * t * b2
+        if shear:
+            gt = gt + k.GA * a2 * t
+    return np.stack([ga, gc, gb, gt], axis=-2)
 
 
 def hessian(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
-    """d^2 e / d s^2 (symmetric), shape s.shape + (4,)."""
-    a, c, b, t = np.moveaxis(s, -1, 0)
+    """d^2 e / d s^2 (symmetric), shape s.shape[:-1] + (4, P)."""
+    a, c, b, t = (s[..., i, :] for i in range(4))
     z = np.zeros_like(a)
     haa = 3.0 * k.EA * a + z
     hac = k.EA * c - k.GA * t
@@ -88,4 +108,4 @@ def hessian(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
         [hab, hcb, hbb, hbt],
         [hat, hct, hbt, htt],
     ]
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    return np.stack([np.stack(r, axis=-2) for r in rows], axis=-3)

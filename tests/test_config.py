@@ -41,7 +41,7 @@ def test_defaults_are_the_papers_beam():
     assert (c.hub.k_v, c.hub.k_theta) == ("auto", "auto")
     assert c.damping.zeta == (0.01, 0.01)
     assert (c.model.nonlinear, c.model.strain) == (True, "full")
-    assert (c.integrator.dt, c.integrator.rtol, c.integrator.max_iter) == ("auto", 1e-8, 8)
+    assert (c.integrator.dt, c.integrator.rtol, c.integrator.max_iter) == ("auto", 1e-6, 8)
     assert c.beam.element_length == pytest.approx(0.05)
     assert s.ply_thickness == pytest.approx(0.5e-3)
 
@@ -90,7 +90,7 @@ def test_frozen():
 def test_overrides_change_exactly_the_named_keys():
     base = Config()
     items = {"beam.length": ("2.5", 2.5), "section.layup": ("[0,90,90,0]", (0.0, 90.0, 90.0, 0.0)),
-             "hub.k_v": ("rigid", "rigid"), "model.nonlinear": ("false", False), "integrator.rtol": ("1e-6", 1e-6),
+             "hub.k_v": ("rigid", "rigid"), "model.nonlinear": ("false", False), "integrator.rtol": ("1e-7", 1e-7),
              "beam.elements": ("40", 40), "damping.zeta": ("[0.02, 0.05]", (0.02, 0.05))}
     for key, (text, value) in items.items():
         c = apply_overrides(base, [f"{key}={text}"])

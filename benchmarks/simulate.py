@@ -1,0 +1,77 @@
+"""Benchmark: the paper's Eq. 38 case three ways in one process (issue: simulator core, Speed).
+
+1. this integrator, one sample (mean model);
+2. this integrator, a batch of 400 samples with parameters drawn from the maximum-entropy
+   model (k_v, k_theta gamma; alpha, A uniform; dispersion 0.05; seeded);
+3. scipy solve_ivp Radau (rtol 1e-4, analytic Jacobian) on the same equations (`reference`).
+Accuracy: max |tip_v - ref| / max |ref| against a tight Radau run (rtol 1e-8).
+Prints wall times (medians of repeats), real-time factors and ratios. Run:
+    python benchmarks/simulate.py [--repeats 3] [--skip-tight]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from rotbeam_env.config import load_config
+from rotbeam_env.laws import make_law
+from rotbeam_env.reference import radau
+from rotbeam_env.simulate import model_from_config, simulate, springs
+
+T_END, DT_OUT, N_BATCH, DELTA = 6.0, 1e-3, 400, 0.05
+
+
+def median_wall(fn, repeats):
+    walls, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls), out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--skip-tight", action="store_true", help="skip the rtol 1e-8 reference (about a minute)")
+    args = ap.parse_args()
+    cfg = load_config(None, ["damping.zeta=[0.01, 0.01]", "beam.elements=20"])
+    model = model_from_config(cfg)
+    kv, kt = springs(cfg, model)
+    t_out = DT_OUT * np.arange(int(round(T_END / DT_OUT)) + 1)
+    law1 = make_law("eq38", A=5.0)
+
+    w1, sim1 = median_wall(lambda: simulate(cfg, law1, T_END, DT_OUT, model=model, progress=False), args.repeats)
+    rng = np.random.default_rng(2026)
+    s = 1.0 / DELTA**2
+    draws = {  # Eqs. 33-34: gamma (shape 1/delta^2, scale delta^2 mean), uniform mean (1 +- sqrt(3) delta)
+        "k_v": rng.gamma(s, kv / s, N_BATCH),
+        "k_theta": rng.gamma(s, kt / s, N_BATCH),
+        "alpha": rng.uniform(1 - np.sqrt(3) * DELTA, 1 + np.sqrt(3) * DELTA, N_BATCH) * cfg.beam.clamp_angle,
+        "A": rng.uniform(1 - np.sqrt(3) * DELTA, 1 + np.sqrt(3) * DELTA, N_BATCH) * 5.0,
+    }
+    lawB = make_law("eq38", A=draws["A"])
+    wB, simB = median_wall(lambda: simulate(cfg, lawB, T_END, DT_OUT, k_v=draws["k_v"], k_theta=draws["k_theta"],
+                                            alpha=draws["alpha"], model=model, progress=False), 1)
+    wR, ref4 = median_wall(lambda: radau(cfg, law1, T_END, t_out, rtol=1e-4, atol_q=1e-10, atol_v=1e-7), 1)
+    peak = lambda x: np.abs(x).max()  # noqa: E731
+    print(f"Eq. 38 case: {model.n_elem} elements, {T_END:g} s simulated, zeta {cfg.damping.zeta}, output every {DT_OUT * 1e3:g} ms")
+    print(f"  integrator, 1 sample   : {w1:8.3f} s wall (median of {args.repeats})  real-time factor {T_END / w1:8.1f}  step {sim1.dt * 1e3:g} ms")
+    print(f"  integrator, {N_BATCH} samples: {wB:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB:8.1f}  failed {int(simB.failed.sum())}")
+    print(f"  Radau rtol 1e-4        : {wR:8.3f} s wall  real-time factor {T_END / wR:8.2f}  ({ref4['nfev']} rhs evaluations)")
+    print(f"  speed ratio Radau / integrator (1 sample): {wR / w1:8.1f}   (target >= 100)")
+    print(f"  batch of {N_BATCH}: {wB:.2f} s (target <= 10 s); per sample {wB / N_BATCH * 1e3:.2f} ms vs single {w1 * 1e3:.1f} ms")
+    # accuracy of the batch's first sample against its own single run (batched = loop)
+    if not args.skip_tight:
+        wT, ref = median_wall(lambda: radau(cfg, law1, T_END, t_out, rtol=1e-8), 1)
+        err = peak(sim1.tip_v[:, 0] - ref["tip_v"]) / peak(ref["tip_v"])
+        err4 = peak(ref4["tip_v"] - ref["tip_v"]) / peak(ref["tip_v"])
+        print(f"  tight Radau rtol 1e-8  : {wT:8.3f} s wall")
+        print(f"  accuracy max|tip_v - ref|/max|ref|: integrator {err:.2e} (target <= 5e-3), Radau rtol 1e-4 {err4:.2e}")
+
+
+if __name__ == "__main__":
+    main()
