@@ -199,6 +199,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, UsageError, ValueError) as err:
         print(f"rotbeam: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -12,14 +12,10 @@ bending mode limit the step; rho is interpolated linearly over each step and its
 solved for: X1 = base + W rho(X1).
 
 * Fixed point solves this when the moved terms are small against the modal stiffness (the
-  paper's beam: psi'^2 / omega_1^2 ~ 1e-3): two or three evaluations a step.
+  paper's beam: psi'^2 / omega_1^2 ~ 1e-3): about two evaluations a step.
 * Newton on the same equation, with the consistent tangent, takes over for a sample whose
   fixed point does not contract (large slopes couple the stiff axial modes strongly into
-  bending: the Kane spin-up). Such a sample also gets numerical damping of its modes above the
-  step's Nyquist frequency (omega h > pi), as a dissipative implicit scheme would: with strong
-  non-linear coupling, the undamped free oscillation of those unresolved modes, sampled only at
-  step ends, aliases into the slow modes and grows (measured: without it the undamped Kane
-  spin-up blows up at t ~ 3.8 s for every step tried; physics.md §10).
+  bending: the Kane spin-up), from the predictor, not from a diverging iterate.
 * Steps restart at every breakpoint of the law, per sample; outputs come from the same exact
   propagators at the requested instants (dense output, not interpolation).
 """
@@ -56,7 +52,6 @@ class Step(NamedTuple):
 
     t0: np.ndarray  # (B,)
     t1: np.ndarray  # (B,)
-    dissip: np.ndarray  # (B,) bool: propagators of the damped variant
     eta0: np.ndarray  # (B, n)
     deta0: np.ndarray
     r0: np.ndarray
@@ -69,8 +64,7 @@ class Stepper:
 
     `h` step [s]; `rtol` tolerance of the end-of-step solve (relative, modal energy norm);
     `max_fixed_point` iterations before Newton; `probes` maps a name to (row over the free
-    dofs (n,), "disp" | "vel"); `dissipation` enables the damping of unresolved modes of
-    samples on Newton (see the module docstring).
+    dofs (n,), "disp" | "vel").
     """
 
     model: BeamModel
@@ -81,8 +75,6 @@ class Stepper:
     max_fixed_point: int = 6
     max_newton: int = 12
     probes: dict = field(default_factory=dict)
-    dissipation: bool = True
-    max_refine: int = 5
     t: float = 0.0
 
     def __post_init__(self):
@@ -103,9 +95,6 @@ class Stepper:
         self._vel = np.array([self.probes[k][1] == "vel" for k in names], bool)
         self._P = np.einsum("pi,bim->bpm", rows, self.system.Phi)  # (B, n_p, n) modal probes
         self._q_end = np.zeros((B, n))
-        self._hs = np.full(B, float(self.h))  # per-sample step, refined where the fixed point fails
-        self._h_min = self.h / 2.0**self.max_refine
-        self._easy = np.zeros(B, int)
         self.set_law(self.law)
 
     # -- the modal right-hand side ------------------------------------------------------
@@ -138,46 +127,25 @@ class Stepper:
         self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
 
     # -- propagators ----------------------------------------------------------------------
-    def _damping(self, tau, dissip, rows=slice(None)) -> np.ndarray:
-        """Modal damping [1/s]; the damped variant critically damps, for samples on Newton, the
-        modes the base step h cannot resolve (omega h > pi; module docstring). The band is fixed
-        by h, not by a refined step, so that refinement does not re-admit aliasing modes."""
-        om, c = self.system.omega[rows], self.system.c[rows]
-        return np.where(dissip & (om * self.h > np.pi), np.maximum(c, 2.0 * om), c)
-
-    def _uniform(self, tau: float, dissip: bool) -> Propagator:
-        key = (tau, dissip)
-        if key not in self._cache:
+    def _uniform(self, tau: float) -> Propagator:
+        """Propagators of every sample over tau, cached (the uniform step and dense offsets recur)."""
+        if tau not in self._cache:
             if len(self._cache) > 64:
                 self._cache.clear()
-            self._cache[key] = propagate(self.system.omega, self._damping(tau, dissip), tau)
-        return self._cache[key]
+            self._cache[tau] = propagate(self.system.omega, self.system.c, tau)
+        return self._cache[tau]
 
-    def _standard(self, tau: float) -> bool:
-        """Step lengths h / 2^k recur (the uniform step and its refinements): cache them whole."""
-        k = np.log2(self.h / tau) if tau > 0 else -1.0
-        return abs(k - round(k)) < 1e-9 and 0 <= round(k) <= 12
-
-    def _prop(self, tau: np.ndarray, dissip: np.ndarray) -> Propagator:
-        """Propagators for per-sample step lengths tau (B,) and damping variants dissip (B,)."""
-        if np.all(tau == tau[0]) and not dissip.any() and self._standard(float(tau[0])):
-            return self._uniform(float(tau[0]), False)
-        arrays = [np.empty((self.B,) + a.shape[1:]) for a in self._uniform(self.h, False)]
-        todo = np.ones(self.B, bool)
-        for v in np.unique(tau):
-            if not self._standard(float(v)):
-                continue
-            for d in (False, True):
-                sel = (tau == v) & (dissip == d)
-                if sel.any():
-                    for a, full in zip(arrays, self._uniform(float(v), d)):
-                        a[sel] = full[sel]
-                    todo &= ~sel
-        odd = np.flatnonzero(todo)
-        if odd.size:  # breakpoints and the last step: rows only
-            c = self._damping(tau[odd, None], dissip[odd, None], odd)
-            for a, part in zip(arrays, propagate(self.system.omega[odd], c, tau[odd])):
-                a[odd] = part
+    def _prop(self, tau: np.ndarray) -> Propagator:
+        """Propagators for per-sample step lengths tau (B,): cached where all share one length,
+        rows computed only for the samples that differ (breakpoints, the last step)."""
+        common = float(np.median(tau))
+        base = self._uniform(common)
+        odd = np.flatnonzero(tau != common)
+        if odd.size == 0:
+            return base
+        arrays = [a.copy() for a in base]
+        for a, part in zip(arrays, propagate(self.system.omega[odd], self.system.c[odd], tau[odd])):
+            a[odd] = part
         return Propagator(*arrays)
 
     # -- one (sub)step ------------------------------------------------------------------
@@ -185,18 +153,11 @@ class Stepper:
         """Modal energy norm sqrt(sum omega^2 eta^2 + eta'^2), (B,)."""
         return np.sqrt(((self.system.omega[sl] * d_eta) ** 2 + d_deta**2).sum(-1))
 
-    def _substep(self, t0: np.ndarray, t1: np.ndarray) -> tuple[Step, np.ndarray]:
-        """Try to advance every sample from t0 to t1 (B,) (t1 = t0: identity); returns (step, accepted).
-
-        A sample whose fixed point does not contract is rejected and its step halved, down to
-        h / 2^max_refine, where Newton takes over: the moved terms stay a small perturbation of
-        the exactly integrated modal dynamics over a step, which is where the linear
-        interpolation of rho is accurate.
-        """
+    def _substep(self, t0: np.ndarray, t1: np.ndarray) -> Step:
+        """Advance every sample from t0 to t1 (B,) (t1 = t0: identity)."""
         tau = t1 - t0
         moving = tau > 0
-        dissip = self.newton & self.dissipation
-        p = self._prop(tau, dissip)
+        p = self._prop(tau)
         safe = np.where(moving, tau, 1.0)[:, None, None]
         w0 = np.where(moving[:, None, None], p.P2 / safe, 0.0)  # weight of r0
         w1 = p.P0 - w0  # weight of r1
@@ -206,8 +167,8 @@ class Stepper:
         slope = np.where(self._has_prev, tau / np.where(self._has_prev, self._tau_prev, 1.0), 0.0)[:, None]
         r_start = r0 + slope * (r0 - self._r_prev)  # linear extrapolation of rho
         hub = self._hub(t1, "left")
-        # Fixed point r1 <- rho(base + W r1); a correction that does not shrink by half per
-        # iteration means the moved terms are not small over this step.
+        # Fixed point r1 <- rho(base + W r1) for the samples not on Newton. A correction that
+        # does not shrink by half per iteration means the moved terms are not small: Newton.
         r1 = r_start.copy()
         active = ~self.newton & ~self.failed & moving
         converged = ~moving | self.failed
@@ -226,37 +187,28 @@ class Stepper:
             err_prev = err
             if not active.any():
                 break
-        bad = ~converged
-        refine = bad & (tau > self._h_min * (1 + 1e-9))
-        self._hs = np.where(refine, 0.5 * tau, self._hs)
-        nwt = np.flatnonzero(bad & ~refine)
+        nwt = np.flatnonzero(~converged)
         self.newton = np.zeros(self.B, bool)
         if nwt.size:
             r1[nwt], ok = self._newton(nwt, (hub[0][nwt], hub[1][nwt]), base_e[nwt], base_d[nwt], w1[nwt], r_start[nwt])
             self._fail(nwt[~ok], t0[nwt[~ok]])
             self.newton[nwt] = True
             self.stats.newton_samples += nwt.size
-        accepted = ~refine
         eta1 = base_e + w1[..., 0] * r1
         deta1 = base_d + w1[..., 1] * r1
         finite = np.isfinite(eta1).all(-1) & np.isfinite(deta1).all(-1)
-        self._fail(np.flatnonzero(~finite & accepted), t0[~finite & accepted], diverged=True)
-        keep = (self.failed | ~accepted)[:, None]
+        self._fail(np.flatnonzero(~finite), t0[~finite], diverged=True)
+        keep = self.failed[:, None]
         self.eta = np.where(keep, self.eta, eta1)
         self.deta = np.where(keep, self.deta, deta1)
-        upd = accepted & moving & ~self.failed
+        upd = moving & ~self.failed
         self._r_prev = np.where(upd[:, None], r0, self._r_prev)
         self._tau_prev = np.where(upd, tau, self._tau_prev)
         self._has_prev |= upd
         self._r0 = np.where(keep, r0, r1)
-        # grow a refined step back after a few easy steps
-        self._easy = np.where(upd & converged, self._easy + 1, 0)
-        grow = (self._easy >= 4) & (self._hs < self.h)
-        self._hs = np.where(grow, np.minimum(self.h, 2.0 * self._hs), self._hs)
-        self._easy = np.where(grow, 0, self._easy)
         self._track(_mv(self.system.Phi, self.eta), np.where(upd, tau, 0.0))
         self.stats.substeps += 1
-        return Step(t0, np.where(accepted, t1, t0), dissip, eta0, deta0, r0, self._r0.copy()), accepted
+        return Step(t0, t1, eta0, deta0, r0, self._r0.copy())
 
     def _newton(self, idx, hub, base_e, base_d, w1, r1):
         """Newton on R(r1) = r1 - rho(base + W r1) for the samples idx; returns (r1, converged)."""
@@ -322,37 +274,34 @@ class Stepper:
         span = np.maximum(st.t1 - st.t0, 0.0)
         tau = np.clip(tk - st.t0, 0.0, span)
         h = np.where(span > 0, span, 1.0)[:, None, None]
-        p = self._prop(tau, st.dissip)
+        p = self._prop(tau)
         g = (tau[:, None, None] * p.P0 - p.P2) / h  # weight of (r1 - r0)
         dr = st.r1 - st.r0
         eta = p.E00 * st.eta0 + p.E01 * st.deta0 + p.P0[..., 0] * st.r0 + g[..., 0] * dr
         deta = p.E10 * st.eta0 + p.E11 * st.deta0 + p.P0[..., 1] * st.r0 + g[..., 1] * dr
         return self._project(eta, deta)
 
-    def _dense_weights(self, offsets: tuple, dissip: bool) -> np.ndarray:
+    def _dense_weights(self, offsets: tuple) -> np.ndarray:
         """Probe weights of (eta0, eta0', r0, r1 - r0) at the offsets of a uniform step, (B, m n_p, 4 n)."""
-        key = (offsets, dissip)
-        if key not in self._dense_cache:
+        if offsets not in self._dense_cache:
             if len(self._dense_cache) > 16:
                 self._dense_cache.clear()
             rows = []
             for tau in offsets:
-                p = propagate(self.system.omega, self._damping(self.h, dissip), tau)
+                p = self._uniform(float(tau))
                 g = (tau * p.P0 - p.P2) / self.h
                 disp = np.concatenate([p.E00, p.E01, p.P0[..., 0], g[..., 0]], -1)  # (B, 4n)
                 vel = np.concatenate([p.E10, p.E11, p.P0[..., 1], g[..., 1]], -1)
                 coef = np.where(self._vel[None, :, None], vel[:, None, :], disp[:, None, :])  # (B, n_p, 4n)
                 rows.append(coef * np.tile(self._P, (1, 1, 4)))
-            self._dense_cache[key] = np.concatenate(rows, axis=1)
-        return self._dense_cache[key]
+            self._dense_cache[offsets] = np.concatenate(rows, axis=1)
+        return self._dense_cache[offsets]
 
     def _dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
         """All outputs of a uniform step (every sample from the same t0 over h), (m, B, n_p)."""
         offsets = tuple(np.round(times - st.t0[0], 12))
         x = np.concatenate([st.eta0, st.deta0, st.r0, st.r1 - st.r0], -1)
-        val = _mv(self._dense_weights(offsets, False), x)
-        if st.dissip.any():
-            val = np.where(st.dissip[:, None], _mv(self._dense_weights(offsets, True), x), val)
+        val = _mv(self._dense_weights(offsets), x)
         return np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1)
 
     # -- public -----------------------------------------------------------------------------
@@ -373,15 +322,13 @@ class Stepper:
             ks = np.arange(k_next, k_end)
             while np.any(cur < T1 - eps):
                 later = np.where(bps > cur[:, None] + eps, bps, np.inf).min(-1, initial=np.inf)
-                nxt = np.minimum(cur + self._hs, T1)
                 # a breakpoint within eps of the step end becomes the step end, exactly, so
                 # that the one-sided law values there are the right ones
-                nxt = np.where(later <= nxt + eps, later, nxt)
-                nxt = np.where(T1 - nxt <= eps, T1, nxt)
+                nxt = np.where(later <= T1 + eps, later, T1)
                 nxt = np.where(cur >= T1 - eps, cur, nxt)  # samples already at the step end wait
-                st, accepted = self._substep(cur, nxt)
-                done = st.t1  # where each sample now is
-                uniform = accepted.all() and np.all(cur == self.t) and np.all(done == T1) and abs(T1 - self.t - self.h) <= eps
+                st = self._substep(cur, nxt)
+                done = nxt
+                uniform = np.all(cur == self.t) and np.all(done == T1) and abs(T1 - self.t - self.h) <= eps
                 if ks.size and uniform:
                     out[ks] = self._dense_uniform(st, out_times[ks])
                 else:

@@ -67,7 +67,10 @@ def propagate(omega: np.ndarray, c: np.ndarray, tau) -> Propagator:
     F = _expm(Z)
     # undo the scaling x1 = omega eta: E = S^-1 E~ S, P = S^-1 P~, S = diag(omega, 1)
     P0 = np.stack([F[..., 0, 2] / omega, F[..., 1, 2]], axis=-1)
-    P2 = np.stack([F[..., 0, 3] / omega, F[..., 1, 3]], axis=-1) * tau[..., None]
+    # column 4 is tau phi2(A tau) e2: times tau, the response to the ramp forcing s; the
+    # response to (tau - s) is tau P0 minus that
+    ramp = np.stack([F[..., 0, 3] / omega, F[..., 1, 3]], axis=-1) * tau[..., None]
+    P2 = tau[..., None] * P0 - ramp
     return Propagator(
         E00=F[..., 0, 0],
         E01=F[..., 0, 1] / omega,

@@ -28,10 +28,6 @@ KANE = Path(__file__).resolve().parents[1] / "configs" / "kane.yaml"
 # of its docstring), while Stepper uses the documented P2: the step weights w0 = P2/tau (of rho(t0)) and
 # w1 = P0 - w0 (of rho(t1)) are swapped, and so is the dense-output weight g = (tau P0 - P2)/h of rho(t1) - rho(t0).
 # The stiff modes then lag rho by one step (quasi-static response r(t0)/omega^2 instead of r(t1)/omega^2).
-P2_BUG = ("propagator.propagate: P2 = stack([F[..., 0, 3]/omega, F[..., 1, 3]]) * tau is the ramp response "
-          "int exp(A(tau-s)) s e2 ds, not the documented int exp(A(tau-s)) (tau-s) e2 ds that Stepper._substep "
-          "(w0 = P2/tau) and Stepper._dense assume: the weights of rho(t0) and rho(t1) are swapped")
-
 
 def rel_max(x, ref) -> float:
     """max |x - ref| / max |ref| over a history."""
@@ -115,7 +111,6 @@ def test_propagator_free_and_step_response(case, against):
     assert np.abs(scale * (P0 - P0_ref)).max() < 1e-11
 
 
-@pytest.mark.xfail(strict=True, reason=P2_BUG)
 @pytest.mark.parametrize("case", MODES)
 def test_propagator_ramp_weight_is_the_documented_P2(case):
     """P2 = int_0^tau exp(A(tau-s)) (tau-s) e2 ds = tau P0 - R (propagator docstring), closed form and expm."""
@@ -193,7 +188,6 @@ def _energies(model, system, config, st, omega_hub):
     ])
 
 
-@pytest.mark.xfail(strict=True, reason=P2_BUG + "; measured drift 1.0e-2 (2.1e-4 with the weights corrected)")
 def test_undamped_free_vibration_conserves_energy():
     """Non-rotating, undamped, non-linear: E = T + q'Kq/2 + U_nl constant over 30 periods of mode 1.
 
@@ -217,11 +211,9 @@ def test_undamped_free_vibration_conserves_energy():
 JACOBI = {
     # id: (nonlinear, start, Omega [rad/s], step [s], tolerance on |H - H(t1)| / max |terms|)
     "nonlinear_relative_equilibrium": pytest.param(
-        True, "relaxed", 30.0, 1e-3, 1e-3,
-        marks=pytest.mark.xfail(strict=True, reason=P2_BUG + "; measured 4.8e-2 (9.3e-5 corrected)")),
+        True, "relaxed", 30.0, 1e-3, 1e-3),
     "linear_relative_equilibrium_2ms": pytest.param(
-        False, "relaxed", 10.0, 2e-3, 1e-3,
-        marks=pytest.mark.xfail(strict=True, reason=P2_BUG + "; measured 1.4e-2 (1.8e-4 corrected)")),
+        False, "relaxed", 10.0, 2e-3, 1e-3),
     "nonlinear_from_rest": pytest.param(True, "rest", 10.0, 1e-3, 5e-3),
 }
 
@@ -260,7 +252,7 @@ def _eq38(config, t_end, dt_out=1e-3):
 
 
 @pytest.mark.parametrize("nonlinear, t_end", [
-    pytest.param(True, 1.0, marks=pytest.mark.xfail(strict=True, reason=P2_BUG + "; measured orders 2.25, 0.09, 1.61")),
+    pytest.param(True, 1.0),
     pytest.param(False, 0.5),
 ], ids=["nonlinear", "linear"])
 def test_order_of_accuracy_eq38(nonlinear, t_end):
@@ -325,8 +317,7 @@ RADAU = {
     "eq38_linear": pytest.param(("eq38", {"A": 5.0}), 0.2, False, 6),
     # Eq. 39 fast: psi' up to 20 rad/s, psi'' jumps by 660 rad/s^2 at T0 = 0.15 s, free ringing after
     "eq39_fast_nonlinear": pytest.param(
-        ("eq39", {"psi0": 1.5, "T0": 0.15}), 0.18, True, 6,
-        marks=pytest.mark.xfail(strict=True, reason=P2_BUG + "; measured 5.6e-2 (4.2e-4 corrected)")),
+        ("eq39", {"psi0": 1.5, "T0": 0.15}), 0.18, True, 6),
     "eq39_fast_linear": pytest.param(("eq39", {"psi0": 1.5, "T0": 0.15}), 0.18, False, 6),
 }
 

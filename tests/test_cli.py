@@ -1,0 +1,95 @@
+"""The `rotbeam` command line: help, JSON contracts, files written, and clear errors."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rotbeam_env.cli import main
+
+ROTBEAM = [sys.executable, "-m", "rotbeam_env.cli"]
+
+
+def run(*args):
+    return subprocess.run(ROTBEAM + list(args), capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize("command", [[], ["modes"], ["simulate"], ["campbell"]])
+def test_help(command):
+    res = run(*command, "--help")
+    assert res.returncode == 0 and "usage: rotbeam" in res.stdout
+    if command:
+        assert "--set" in res.stdout
+
+
+def test_modes_json_contract(capsys):
+    assert main(["modes", "--json", "--count", "6"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    f = np.array(data["frequencies_hz"])
+    assert f.size == 6 and np.all(np.diff(f) > 0)
+    assert data["kinds"] == ["bending"] * 5 + ["axial"]  # physics.md §13.1, {0/0/0/0}
+    # the first frequency is the paper beam's, and an override changes it the physical way
+    assert 59.0 < f[0] < 60.5
+    assert main(["modes", "--json", "--set", "beam.length=2.0"]) == 0
+    f2 = np.array(json.loads(capsys.readouterr().out)["frequencies_hz"])
+    assert f2[0] == pytest.approx(f[0] / 4, rel=0.03)  # bending: f ~ 1/L^2
+
+
+def test_modes_gyroscopic_and_speed(capsys):
+    assert main(["modes", "--json", "--omega", "100", "--gyroscopic", "--count", "3"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["gyroscopic"] and len(data["frequencies_hz"]) == 3
+
+
+def test_simulate_writes_npz_and_json(tmp_path, capsys):
+    out, png = tmp_path / "r.npz", tmp_path / "r.png"
+    code = main(["simulate", "--law", "eq39", "--law-param", "psi0=2", "--law-param", "T0=2", "--t-end", "0.5",
+                 "--dt-out", "0.01", "--out", str(out), "--plot", str(png), "--json", "--set", "beam.elements=8"])
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in ("tip_v_min", "tip_v_max", "wall_s", "steps"):
+        assert key in summary
+    data = np.load(out)
+    for key in ("t", "tip_v", "tip_u", "psi", "psi_dot", "psi_ddot"):
+        assert data[key].shape == (51,)
+    assert summary["tip_v_min"] == pytest.approx(data["tip_v"].min())
+    assert json.loads(str(data["meta"]))["config"]["beam"]["elements"] == 8
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(tmp_path.glob(".*"))  # atomic writes leave no temporary files
+
+
+def test_campbell_plot_and_data(tmp_path, capsys):
+    png, js = tmp_path / "c.png", tmp_path / "c.json"
+    assert main(["campbell", "--omega-max", "200", "--points", "3", "--count", "2", "--out", str(png), "--data", str(js),
+                 "--set", "beam.elements=8"]) == 0
+    data = json.loads(js.read_text())
+    f = np.array(data["frequencies_hz"])
+    assert f.shape == (3, 2) and f[-1, 0] > f[0, 0]  # geometric stiffening raises f1 with speed
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["simulate", "--law", "eq38", "--t-end", "-1"], "--t-end = -1.0"),
+        (["simulate", "--law", "eq38", "--t-end", "1", "--dt-out", "0"], "--dt-out = 0.0"),
+        (["simulate", "--law", "nope", "--t-end", "1"], "known laws"),
+        (["simulate", "--law", "eq38", "--law-param", "A=-5", "--t-end", "1"], "A = -5.0"),
+        (["simulate", "--law", "eq38", "--law-param", "A", "--t-end", "1"], "K=V"),
+        (["modes", "--set", "beam.length=-2"], "beam.length = -2"),
+        (["modes", "--set", "section.layup=[0,90]"], "section.layup"),
+        (["modes", "--set", "beam.elements=0"], "beam.elements = 0"),
+        (["modes", "--set", "damping.zeta=[0.5,1.0]"], "damping.zeta"),
+        (["modes", "--set", "beam.lenght=1"], "beam.lenght"),
+        (["modes", "--count", "0"], "--count = 0"),
+        (["modes", "/nonexistent/config.yaml"], "/nonexistent/config.yaml"),
+        (["campbell", "--omega-max", "nan"], "--omega-max = nan"),
+    ],
+)
+def test_bad_input_is_one_clear_line(args, needle):
+    res = run(*args)
+    assert res.returncode == 2
+    assert needle in res.stderr and "Traceback" not in res.stderr
