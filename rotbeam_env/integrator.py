@@ -138,11 +138,11 @@ class Stepper:
     def _prop(self, tau: np.ndarray) -> Propagator:
         """Propagators for per-sample step lengths tau (B,): cached where all share one length,
         rows computed only for the samples that differ (breakpoints, the last step)."""
+        if (tau == tau[0]).all():
+            return self._uniform(float(tau[0]))
         common = float(np.median(tau))
         base = self._uniform(common)
         odd = np.flatnonzero(tau != common)
-        if odd.size == 0:
-            return base
         arrays = [a.copy() for a in base]
         for a, part in zip(arrays, propagate(self.system.omega[odd], self.system.c[odd], tau[odd])):
             a[odd] = part
@@ -240,6 +240,8 @@ class Stepper:
     def _fail(self, idx, t, diverged=False):
         """Flag samples idx as failed at time(s) t; their state is frozen from here on."""
         idx = np.asarray(idx, int)
+        if idx.size == 0:
+            return
         t = np.broadcast_to(np.asarray(t, float), idx.shape)
         new = ~self.failed[idx]
         self.failed[idx[new]] = True

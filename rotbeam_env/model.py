@@ -38,6 +38,7 @@ class BeamModel:
     constants: Constants  # each (S, 1)
     k_auto: float  # 10^2 max_i K_ii of the assembled elastic K (physics.md §7)
     rhoA: np.ndarray  # (S,)
+    point_weights: np.ndarray  # (P,) quadrature weights L_e w_q of the P points [m]
     strain_map: np.ndarray  # (S, n, 4*P): free dofs -> strains (component-major) at the P = n_e*n_q points
 
     @property
@@ -122,6 +123,7 @@ def build_model(
         constants=Constants(col(sec["EA"]), col(sec["EI"]), col(sec["EI4"]), col(shear), col(gi)),
         k_auto=k_auto,
         rhoA=sec["rhoA"],
+        point_weights=np.tile(Le * w, n_elem),
         strain_map=_strain_map(element.strain_operator(sf), n_elem, free),
     )
 
@@ -176,23 +178,18 @@ def strains(model: BeamModel, q: np.ndarray) -> np.ndarray:
     return flat.reshape(q.shape[:-1] + (4, -1))
 
 
-def _weights(model: BeamModel) -> np.ndarray:
-    """Quadrature weights L_e w_q of the P points (element-major, as the strain map), (P,)."""
-    return np.tile(model.Le * model.wq, model.n_elem)
-
-
 def nonlinear_energy(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """Non-linear strain energy U3 (+ U4) [J] of free dofs q (B, n); (B,)."""
     if not model.nonlinear:
         return np.zeros(q.shape[:-1])
-    return energy(strains(model, q), model.constants, model.quartic) @ _weights(model)
+    return energy(strains(model, q), model.constants, model.quartic) @ model.point_weights
 
 
 def internal_force(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """f_nl(q) = dU_nl/dq [N], (B, n) (physics.md §6.3)."""
     if not model.nonlinear:
         return np.zeros_like(q)
-    g = gradient(strains(model, q), model.constants, model.quartic) * _weights(model)  # (B, 4, P)
+    g = gradient(strains(model, q), model.constants, model.quartic) * model.point_weights  # (B, 4, P)
     g = g.reshape(q.shape[:-1] + (-1,))
     T = model.strain_map
     return g @ T[0].T if T.shape[0] == 1 else np.matmul(T, g[..., None])[..., 0]
@@ -203,7 +200,7 @@ def tangent(model: BeamModel, q: np.ndarray) -> np.ndarray:
     B = q.shape[0]
     if not model.nonlinear:
         return np.zeros((B, model.n, model.n))
-    H = hessian(strains(model, q), model.constants, model.quartic) * _weights(model)  # (B, 4, 4, P)
+    H = hessian(strains(model, q), model.constants, model.quartic) * model.point_weights  # (B, 4, 4, P)
     T = model.strain_map.reshape(model.strain_map.shape[0], model.n, 4, -1)  # (S, n, 4, P)
     if T.shape[0] == 1:
         HT = np.einsum("bklp,mlp->bkpm", H, T[0])

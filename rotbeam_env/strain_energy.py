@@ -13,19 +13,32 @@ s[..., 0]; GA = GI = 0 encodes the Euler-Bernoulli limit (shear strain constrain
 """
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass, field
 
 import numpy as np
 
 
-class Constants(NamedTuple):
-    """Section constants J11E, J22E, J33E, J11G, J22G broadcastable to s[..., 0, :]."""
+@dataclass(frozen=True)
+class Constants:
+    """Section constants J11E, J22E, J33E, J11G, J22G broadcastable to s[..., 0, :].
+
+    The flags say which optional terms are present (computed once: the kernels run at every
+    quadrature point of every sample at each force evaluation).
+    """
 
     EA: np.ndarray
     EI: np.ndarray
     EI4: np.ndarray
     GA: np.ndarray
     GI: np.ndarray
+    shear: bool = field(init=False)
+    has_EI4: bool = field(init=False)
+    has_GI: bool = field(init=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "shear", bool(np.any(np.asarray(self.GA) != 0)))
+        object.__setattr__(self, "has_EI4", bool(np.any(np.asarray(self.EI4) != 0)))
+        object.__setattr__(self, "has_GI", bool(np.any(np.asarray(self.GI) != 0)))
 
 
 def energy(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
@@ -43,10 +56,6 @@ def energy(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
     return e
 
 
-def _nonzero(x) -> bool:
-    return bool(np.any(x != 0))
-
-
 def gradient(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
     """d e / d s, shape s.shape (physics.md §5 for the cubic part; quartic derived likewise).
 
@@ -56,7 +65,7 @@ def gradient(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
     """
     a, c, b, t = (s[..., i, :] for i in range(4))
     a2, c2, b2 = a * a, c * c, b * b
-    shear = _nonzero(k.GA)
+    shear = k.shear
     ga = (0.5 * k.EA) * (3.0 * a2 + c2) + (1.5 * k.EI) * b2
     gc = k.EA * (a * c)
     gb = (3.0 * k.EI) * (a * b)
@@ -69,8 +78,8 @@ def gradient(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
         half = (0.5 * k.EA) * (a2 + c2)
         ga = ga + a * (half + (1.5 * k.EI) * b2 + (k.GA * (t * t) if shear else 0.0))
         gc = gc + c * (half + (0.5 * k.EI) * b2)
-        gb = gb + b * ((0.5 * k.EI) * (3.0 * a2 + c2) + ((0.5 * k.EI4) * b2 if _nonzero(k.EI4) else 0.0))
-        if _nonzero(k.GI):
+        gb = gb + b * ((0.5 * k.EI) * (3.0 * a2 + c2) + ((0.5 * k.EI4) * b2 if k.has_EI4 else 0.0))
+        if k.has_GI:
             gb = gb + k.GI * (t * t) * b
             gt = gt + k.GI * t * b2
         if shear:
