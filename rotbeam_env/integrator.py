@@ -11,6 +11,10 @@ damping is diagonal, c = eta1 + eta2 omega^2). The left side is integrated exact
 bending mode limit the step; rho is interpolated linearly over each step and its end value
 solved for: X1 = base + W rho(X1).
 
+* The low modes (those the step resolves) are re-linearised every step: their stiffness
+  carries the step's mean centrifugal term psi'^2 (g - 1) (softening and the diagonal of the
+  geometric stiffening), so that the frequency shift, which accumulates phase over hundreds of
+  periods, is integrated exactly (measured on Eq. 38 at 20 ms steps: error 1e-2 -> 4e-5).
 * Fixed point solves this when the moved terms are small against the modal stiffness (the
   paper's beam: psi'^2 / omega_1^2 ~ 1e-3): about two evaluations a step.
 * Newton on the same equation, with the consistent tangent, takes over for a sample whose
@@ -28,7 +32,7 @@ import numpy as np
 
 from .modal import ModalSystem, modal_system  # noqa: F401  (re-exported)
 from .model import BeamModel, internal_force, strains, tangent
-from .propagator import Propagator, propagate
+from .propagator import Propagator, propagate, propagate_stiffness
 
 
 def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -56,6 +60,7 @@ class Step(NamedTuple):
     deta0: np.ndarray
     r0: np.ndarray
     r1: np.ndarray
+    k_low: np.ndarray  # (B, k) stiffness of the re-linearised low modes over this step [1/s^2]
 
 
 @dataclass
@@ -95,7 +100,26 @@ class Stepper:
         self._vel = np.array([self.probes[k][1] == "vel" for k in names], bool)
         self._P = np.einsum("pi,bim->bpm", rows, self.system.Phi)  # (B, n_p, n) modal probes
         self._q_end = np.zeros((B, n))
+        # Re-linearisation of the low modes (those the step resolves, omega h < 4 pi): their
+        # stiffness carries the step's mean centrifugal term psi'^2 (g - 1), softening (-1)
+        # and geometric stiffening (g, diagonal of Phi^T K_nl Phi per unit psi'^2 at the
+        # centrifugal pre-stress), so that the frequency shift that accumulates phase over
+        # many periods is integrated exactly and only a small remainder is interpolated.
+        self.k = int(max(1, min(n, np.sum(np.median(self.system.omega, 0) * self.h < 4.0 * np.pi))))
+        self._g1 = self._stiffening()[:, : self.k] - 1.0
+        self._shift = np.zeros((B, self.k))
         self.set_law(self.law)
+
+    def _stiffening(self) -> np.ndarray:
+        """g (B, n): diag(Phi^T K_nl(q_1) Phi), q_1 = K^-1 f_A the centrifugal deflection per unit psi'^2.
+
+        K_nl of the cubic energy is linear in q, so the geometric stiffness at hub speed Omega
+        is Omega^2 K_nl(q_1) to first order."""
+        s = self.system
+        if not self.model.nonlinear:
+            return np.zeros_like(s.omega)
+        q1 = _mv(s.Phi, s.fA / s.omega**2)
+        return np.einsum("bim,bij,bjm->bm", s.Phi, tangent(self.model, q1), s.Phi)
 
     # -- the modal right-hand side ------------------------------------------------------
     def _hub(self, t, side: str, idx=None):
@@ -114,6 +138,7 @@ class Stepper:
         q = _mv(s.Phi[sl], eta)
         if self.model.nonlinear:
             r = r - _mv(s.PhiT[sl], internal_force(self.model, q))
+        r[:, : self.k] += self._shift[sl] * eta[:, : self.k]  # moved into the propagator
         self.stats.evaluations += 1
         return r, q
 
@@ -148,6 +173,17 @@ class Stepper:
             a[odd] = part
         return Propagator(*arrays)
 
+    def _low(self, p: Propagator, tau, k_low: np.ndarray) -> Propagator:
+        """p with the first k modes replaced by the re-linearised ones of stiffness k_low (B, k)."""
+        k = self.k
+        low = propagate_stiffness(k_low, self.system.c[:, :k], tau)
+        out = []
+        for full, part in zip(p, low):
+            arr = full.copy()
+            arr[:, :k] = part
+            out.append(arr)
+        return Propagator(*out)
+
     # -- one (sub)step ------------------------------------------------------------------
     def _norm(self, d_eta, d_deta, sl=slice(None)):
         """Modal energy norm sqrt(sum omega^2 eta^2 + eta'^2), (B,)."""
@@ -157,7 +193,19 @@ class Stepper:
         """Advance every sample from t0 to t1 (B,) (t1 = t0: identity)."""
         tau = t1 - t0
         moving = tau > 0
-        p = self._prop(tau)
+        hub = self._hub(t1, "left")
+        # the step's mean psi'^2 (Simpson) sets the low modes' stiffness for this step
+        w0 = self._hub(t0, "right")[0]
+        wm = self._hub(0.5 * (t0 + t1), "right")[0]
+        new = ((w0**2 + 4.0 * wm**2 + hub[0] ** 2) / 6.0)[:, None] * self._g1
+        delta = (new - self._shift) * self.eta[:, : self.k]
+        self._r0 = self._r0.copy()
+        self._r0[:, : self.k] += delta  # rho(t0) with the new split
+        self._r_prev = self._r_prev.copy()
+        self._r_prev[:, : self.k] += delta
+        self._shift = new
+        k_low = self.system.omega[:, : self.k] ** 2 + new
+        p = self._low(self._prop(tau), tau, k_low)
         safe = np.where(moving, tau, 1.0)[:, None, None]
         w0 = np.where(moving[:, None, None], p.P2 / safe, 0.0)  # weight of r0
         w1 = p.P0 - w0  # weight of r1
@@ -166,7 +214,6 @@ class Stepper:
         base_d = p.E10 * eta0 + p.E11 * deta0 + w0[..., 1] * r0
         slope = np.where(self._has_prev, tau / np.where(self._has_prev, self._tau_prev, 1.0), 0.0)[:, None]
         r_start = r0 + slope * (r0 - self._r_prev)  # linear extrapolation of rho
-        hub = self._hub(t1, "left")
         # Fixed point r1 <- rho(base + W r1) for the samples not on Newton. A correction that
         # does not shrink by half per iteration means the moved terms are not small: Newton.
         r1 = r_start.copy()
@@ -208,7 +255,7 @@ class Stepper:
         self._r0 = np.where(keep, r0, r1)
         self._track(_mv(self.system.Phi, self.eta), np.where(upd, tau, 0.0))
         self.stats.substeps += 1
-        return Step(t0, t1, eta0, deta0, r0, self._r0.copy())
+        return Step(t0, t1, eta0, deta0, r0, self._r0.copy(), k_low)
 
     def _newton(self, idx, hub, base_e, base_d, w1, r1):
         """Newton on R(r1) = r1 - rho(base + W r1) for the samples idx; returns (r1, converged)."""
@@ -218,6 +265,8 @@ class Stepper:
         eye = np.eye(self.n)
         D_deta = w[:, None, None] * s.Ghat[idx]  # d rho / d eta'
         D_lin = (w**2)[:, None, None] * eye + 0.5 * a[:, None, None] * s.Ghat[idx]
+        low = np.arange(self.k)
+        D_lin[:, low, low] += self._shift[idx]  # the re-linearised part moved into the propagator
         for _ in range(self.max_newton):
             eta1 = base_e + w1[..., 0] * r1
             deta1 = base_d + w1[..., 1] * r1
@@ -276,7 +325,7 @@ class Stepper:
         span = np.maximum(st.t1 - st.t0, 0.0)
         tau = np.clip(tk - st.t0, 0.0, span)
         h = np.where(span > 0, span, 1.0)[:, None, None]
-        p = self._prop(tau)
+        p = self._low(self._prop(tau), tau, st.k_low)
         g = (tau[:, None, None] * p.P0 - p.P2) / h  # weight of (r1 - r0)
         dr = st.r1 - st.r0
         eta = p.E00 * st.eta0 + p.E01 * st.deta0 + p.P0[..., 0] * st.r0 + g[..., 0] * dr
@@ -295,16 +344,36 @@ class Stepper:
                 disp = np.concatenate([p.E00, p.E01, p.P0[..., 0], g[..., 0]], -1)  # (B, 4n)
                 vel = np.concatenate([p.E10, p.E11, p.P0[..., 1], g[..., 1]], -1)
                 coef = np.where(self._vel[None, :, None], vel[:, None, :], disp[:, None, :])  # (B, n_p, 4n)
-                rows.append(coef * np.tile(self._P, (1, 1, 4)))
+                coef = coef.reshape(coef.shape[:2] + (4, self.n))
+                coef[..., : self.k] = 0.0  # the low modes are marched per step (_dense_low)
+                rows.append(coef.reshape(coef.shape[:2] + (-1,)) * np.tile(self._P, (1, 1, 4)))
             self._dense_cache[offsets] = np.concatenate(rows, axis=1)
         return self._dense_cache[offsets]
+
+    def _dense_low(self, st: Step, offsets: np.ndarray) -> np.ndarray:
+        """Probe contributions of the low modes at the offsets (m,) of a uniform step, (m, B, n_p).
+
+        Their propagators change every step: one vectorised evaluation serves all offsets.
+        """
+        k = self.k
+        shape = (len(offsets),) + st.k_low.shape  # (m, B, k)
+        p = propagate_stiffness(np.broadcast_to(st.k_low, shape), np.broadcast_to(self.system.c[:, :k], shape),
+                                offsets[:, None])
+        ramp = offsets[:, None, None, None] * p.P0 - p.P2  # (m, B, k, 2): response to the forcing s
+        r0, dr = st.r0[:, :k], (st.r1 - st.r0)[:, :k] / self.h
+        e0, d0 = st.eta0[:, :k], st.deta0[:, :k]
+        eta = p.E00 * e0 + p.E01 * d0 + p.P0[..., 0] * r0 + ramp[..., 0] * dr
+        deta = p.E10 * e0 + p.E11 * d0 + p.P0[..., 1] * r0 + ramp[..., 1] * dr
+        x = np.where(self._vel[None, None, :, None], deta[:, :, None, :], eta[:, :, None, :])  # (m, B, n_p, k)
+        return np.einsum("bpk,mbpk->mbp", self._P[:, :, :k], x)
 
     def _dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
         """All outputs of a uniform step (every sample from the same t0 over h), (m, B, n_p)."""
         offsets = tuple(np.round(times - st.t0[0], 12))
+        low = self._dense_low(st, np.array(offsets))
         x = np.concatenate([st.eta0, st.deta0, st.r0, st.r1 - st.r0], -1)
         val = _mv(self._dense_weights(offsets), x)
-        return np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1)
+        return np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1) + low
 
     # -- public -----------------------------------------------------------------------------
     def advance(self, t_target: float, out_times=(), callback: Callable | None = None) -> np.ndarray:

@@ -56,25 +56,72 @@ def propagate(omega: np.ndarray, c: np.ndarray, tau) -> Propagator:
     length per sample); tau = 0 gives the identity and zero forcing weights.
     """
     omega = np.asarray(omega, float)
-    c = np.asarray(c, float)
     tau = np.broadcast_to(np.asarray(tau, float)[..., None] if np.ndim(tau) else tau, omega.shape)
-    Z = np.zeros(omega.shape + (4, 4))
-    Z[..., 0, 1] = omega * tau
-    Z[..., 1, 0] = -omega * tau
+    return _propagate(omega, omega, np.asarray(c, float), tau)
+
+
+def propagate_stiffness(k: np.ndarray, c: np.ndarray, tau) -> Propagator:
+    """As `propagate`, for modal stiffnesses k = omega^2 [1/s^2] of any sign (k < 0: a mode made
+    unstable by centrifugal softening, as in the linear model above its first frequency).
+
+    Closed form (these few re-linearised modes change every step: no cache), with the scaled
+    Taylor exponential where the closed form would cancel (|k| tau^2 small).
+    """
+    k, c = np.broadcast_arrays(np.asarray(k, float), np.asarray(c, float))
+    t = np.broadcast_to(np.asarray(tau, float)[..., None] if np.ndim(tau) else tau, k.shape)
+    out = _closed_form(k, c, t)
+    small = np.abs(k) * t**2 < 1e-2
+    if small.any():
+        sigma = np.sqrt(np.maximum(np.abs(k[small]), 1e-300))
+        sigma = np.where(sigma > 1e-150, sigma, 1.0)
+        part = _propagate(sigma, k[small] / sigma, c[small], t[small])
+        for a, b in zip(out, part):
+            a[small] = b
+    return out
+
+
+def _closed_form(k: np.ndarray, c: np.ndarray, t: np.ndarray) -> Propagator:
+    """e^{At} = e^{-sigma t} [cosh(s t) I + sinh(s t)/s (A + sigma I)], s^2 = sigma^2 - k, sigma = c/2;
+    P0 = (G1, E01) with the step response G1 = (1 - E00)/k; ramp = ((t - E01 - c G1)/k, G1)."""
+    sig = 0.5 * c
+    s = np.sqrt((sig**2 - k).astype(complex))
+    x = s * t
+    tiny = np.abs(x) < 1e-4
+    S = np.where(tiny, t * (1 + x**2 / 6), np.sinh(x) / np.where(tiny, 1.0, s))
+    C = np.cosh(x)
+    e = np.exp(-sig * t)
+    E00 = (e * (C + sig * S)).real
+    E01 = (e * S).real
+    E10 = -k * E01
+    E11 = (e * (C - sig * S)).real
+    with np.errstate(divide="ignore", invalid="ignore"):
+        G1 = (1.0 - E00) / k
+        R0 = (t - E01 - c * G1) / k
+    P0 = np.stack([G1, E01], axis=-1)
+    P2 = t[..., None] * P0 - np.stack([R0, G1], axis=-1)
+    return Propagator(E00, E01, E10, E11, P0, P2)
+
+
+def _propagate(sigma: np.ndarray, k_over_sigma: np.ndarray, c: np.ndarray, tau) -> Propagator:
+    """Scaled state (sigma eta, eta'): A = [[0, sigma], [-k/sigma, -c]] (sigma = omega when k > 0);
+    all arguments of one shape."""
+    Z = np.zeros(sigma.shape + (4, 4))
+    Z[..., 0, 1] = sigma * tau
+    Z[..., 1, 0] = -k_over_sigma * tau
     Z[..., 1, 1] = -c * tau
     Z[..., 1, 2] = tau
     Z[..., 2, 3] = 1.0
     F = _expm(Z)
-    # undo the scaling x1 = omega eta: E = S^-1 E~ S, P = S^-1 P~, S = diag(omega, 1)
-    P0 = np.stack([F[..., 0, 2] / omega, F[..., 1, 2]], axis=-1)
+    # undo the scaling x1 = sigma eta: E = S^-1 E~ S, P = S^-1 P~, S = diag(sigma, 1)
+    P0 = np.stack([F[..., 0, 2] / sigma, F[..., 1, 2]], axis=-1)
     # column 4 is tau phi2(A tau) e2: times tau, the response to the ramp forcing s; the
     # response to (tau - s) is tau P0 minus that
-    ramp = np.stack([F[..., 0, 3] / omega, F[..., 1, 3]], axis=-1) * tau[..., None]
+    ramp = np.stack([F[..., 0, 3] / sigma, F[..., 1, 3]], axis=-1) * tau[..., None]
     P2 = tau[..., None] * P0 - ramp
     return Propagator(
         E00=F[..., 0, 0],
-        E01=F[..., 0, 1] / omega,
-        E10=F[..., 1, 0] * omega,
+        E01=F[..., 0, 1] / sigma,
+        E10=F[..., 1, 0] * sigma,
         E11=F[..., 1, 1],
         P0=P0,
         P2=P2,

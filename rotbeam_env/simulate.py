@@ -23,9 +23,10 @@ from .model import BeamModel, build_model
 #: cantilever under distributed inertial load then has a tip slope of about 4/3 of that.
 VALID_SLOPE = 0.015
 
-#: Largest integrator step [s] chosen by `integrator.dt: auto` (see the convergence study in
-#: benchmarks/convergence.py: about 0.2 % on the Eq. 38 case).
-DT_AUTO = 5e-3
+#: Largest integrator step [s] chosen by `integrator.dt: auto`. benchmarks/convergence.py: with
+#: the re-linearised low modes, 2e-5 of the peak on the Eq. 38 case against Radau (rtol 1e-8);
+#: 20 ms is as accurate there but let Newton fail on the coarse (6-element) Kane spin-up.
+DT_AUTO = 1e-2
 
 
 class ValidityWarning(UserWarning):
