@@ -108,6 +108,8 @@ class Stepper:
         self.k = int(max(1, min(n, np.sum(np.median(self.system.omega, 0) * self.h < 4.0 * np.pi))))
         self._g1 = self._stiffening()[:, : self.k] - 1.0
         self._shift = np.zeros((B, self.k))
+        self._t_end = self._w_end = None  # psi' at the end of the last step
+        self._low_dense = None
         self.set_law(self.law)
 
     def _stiffening(self) -> np.ndarray:
@@ -150,6 +152,7 @@ class Stepper:
         self._tau_prev = np.ones(self.B)
         self._has_prev = np.zeros(self.B, bool)  # a previous step to extrapolate rho from
         self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
+        self._t_end = self._w_end = None
 
     # -- propagators ----------------------------------------------------------------------
     def _uniform(self, tau: float) -> Propagator:
@@ -175,12 +178,13 @@ class Stepper:
 
     def _low(self, p: Propagator, tau, k_low: np.ndarray) -> Propagator:
         """p with the first k modes replaced by the re-linearised ones of stiffness k_low (B, k)."""
-        k = self.k
-        low = propagate_stiffness(k_low, self.system.c[:, :k], tau)
+        return self._with_low(p, propagate_stiffness(k_low, self.system.c[:, : self.k], tau))
+
+    def _with_low(self, p: Propagator, low: Propagator) -> Propagator:
         out = []
         for full, part in zip(p, low):
             arr = full.copy()
-            arr[:, :k] = part
+            arr[:, : self.k] = part
             out.append(arr)
         return Propagator(*out)
 
@@ -189,15 +193,20 @@ class Stepper:
         """Modal energy norm sqrt(sum omega^2 eta^2 + eta'^2), (B,)."""
         return np.sqrt(((self.system.omega[sl] * d_eta) ** 2 + d_deta**2).sum(-1))
 
-    def _substep(self, t0: np.ndarray, t1: np.ndarray) -> Step:
-        """Advance every sample from t0 to t1 (B,) (t1 = t0: identity)."""
+    def _substep(self, t0: np.ndarray, t1: np.ndarray, offsets: np.ndarray | None = None) -> Step:
+        """Advance every sample from t0 to t1 (B,) (t1 = t0: identity); `offsets` (m,): output offsets
+        of a uniform step, whose low-mode propagators are then evaluated with the step's."""
         tau = t1 - t0
         moving = tau > 0
         hub = self._hub(t1, "left")
-        # the step's mean psi'^2 (Simpson) sets the low modes' stiffness for this step
-        w0 = self._hub(t0, "right")[0]
-        wm = self._hub(0.5 * (t0 + t1), "right")[0]
-        new = ((w0**2 + 4.0 * wm**2 + hub[0] ** 2) / 6.0)[:, None] * self._g1
+        # the step's mean psi'^2 sets the low modes' stiffness for this step (exact for psi'
+        # linear in t; any remainder stays in rho). psi' is continuous, so the last step's end
+        # value serves as this step's start value.
+        same = self._w_end is not None and np.array_equal(self._t_end, t0)
+        w0 = self._w_end if same else self._hub(t0, "right")[0]
+        w1 = hub[0]
+        self._t_end, self._w_end = t1, w1
+        new = ((w0**2 + w0 * w1 + w1**2) / 3.0)[:, None] * self._g1
         delta = (new - self._shift) * self.eta[:, : self.k]
         self._r0 = self._r0.copy()
         self._r0[:, : self.k] += delta  # rho(t0) with the new split
@@ -205,7 +214,16 @@ class Stepper:
         self._r_prev[:, : self.k] += delta
         self._shift = new
         k_low = self.system.omega[:, : self.k] ** 2 + new
-        p = self._low(self._prop(tau), tau, k_low)
+        if offsets is not None and abs(offsets[-1] - tau[0]) <= 1e-12:
+            # a uniform step whose end is its last output: one evaluation serves both
+            shape = (len(offsets),) + k_low.shape
+            self._low_dense = propagate_stiffness(np.broadcast_to(k_low, shape),
+                                                  np.broadcast_to(self.system.c[:, : self.k], shape), offsets[:, None])
+            low = Propagator(*(a[-1] for a in self._low_dense))
+        else:
+            self._low_dense = None
+            low = propagate_stiffness(k_low, self.system.c[:, : self.k], tau)
+        p = self._with_low(self._prop(tau), low)
         safe = np.where(moving, tau, 1.0)[:, None, None]
         w0 = np.where(moving[:, None, None], p.P2 / safe, 0.0)  # weight of r0
         w1 = p.P0 - w0  # weight of r1
@@ -267,21 +285,36 @@ class Stepper:
         D_lin = (w**2)[:, None, None] * eye + 0.5 * a[:, None, None] * s.Ghat[idx]
         low = np.arange(self.k)
         D_lin[:, low, low] += self._shift[idx]  # the re-linearised part moved into the propagator
-        for _ in range(self.max_newton):
-            eta1 = base_e + w1[..., 0] * r1
-            deta1 = base_d + w1[..., 1] * r1
+        def residual(r):
+            eta1 = base_e + w1[..., 0] * r
+            deta1 = base_d + w1[..., 1] * r
             r_new, q1 = self.rho(hub, eta1, deta1, idx)
+            R = r - r_new
+            return R, q1, self._norm(w1[..., 0] * R, w1[..., 1] * R, idx), self._norm(eta1, deta1, idx)
+
+        R, q1, nR, scale = residual(r1)
+        for _ in range(self.max_newton):
             D_eta = D_lin - s.PhiT[idx] @ tangent(self.model, q1) @ s.Phi[idx] if self.model.nonlinear else D_lin
             J = eye - D_eta * w1[:, None, :, 0] - D_deta * w1[:, None, :, 1]
             with np.errstate(all="ignore"):
                 try:
-                    dr = np.linalg.solve(J, (r1 - r_new)[..., None])[..., 0]
+                    dr = np.linalg.solve(J, R[..., None])[..., 0]
                 except np.linalg.LinAlgError:
                     break
-            r1 = r1 - dr
-            err = self._norm(w1[..., 0] * dr, w1[..., 1] * dr, idx)
-            scale = self._norm(eta1, deta1, idx) + self._norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)
-            ok = np.isfinite(err) & (err <= self.rtol * scale)
+            # backtracking: halve a sample's update until its residual does not grow (a poor
+            # predictor in a strongly non-linear step otherwise sends plain Newton astray)
+            lam = np.ones(idx.size)
+            for _ in range(6):
+                trial = r1 - lam[:, None] * dr
+                R_t, q_t, nR_t, scale_t = residual(trial)
+                worse = ~(nR_t <= nR) & np.isfinite(nR)
+                if not worse.any():
+                    break
+                lam = np.where(worse, 0.5 * lam, lam)
+            step = lam[:, None] * dr
+            r1, R, q1, nR, scale = trial, R_t, q_t, nR_t, scale_t
+            err = self._norm(w1[..., 0] * step, w1[..., 1] * step, idx)
+            ok = np.isfinite(err) & (err <= self.rtol * (scale + self._norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)))
             if ok.all():
                 break
         return r1, ok
@@ -356,9 +389,11 @@ class Stepper:
         Their propagators change every step: one vectorised evaluation serves all offsets.
         """
         k = self.k
-        shape = (len(offsets),) + st.k_low.shape  # (m, B, k)
-        p = propagate_stiffness(np.broadcast_to(st.k_low, shape), np.broadcast_to(self.system.c[:, :k], shape),
-                                offsets[:, None])
+        p = self._low_dense
+        if p is None or p.E00.shape[0] != len(offsets):
+            shape = (len(offsets),) + st.k_low.shape  # (m, B, k)
+            p = propagate_stiffness(np.broadcast_to(st.k_low, shape), np.broadcast_to(self.system.c[:, :k], shape),
+                                    offsets[:, None])
         ramp = offsets[:, None, None, None] * p.P0 - p.P2  # (m, B, k, 2): response to the forcing s
         r0, dr = st.r0[:, :k], (st.r1 - st.r0)[:, :k] / self.h
         e0, d0 = st.eta0[:, :k], st.deta0[:, :k]
@@ -397,9 +432,10 @@ class Stepper:
                 # that the one-sided law values there are the right ones
                 nxt = np.where(later <= T1 + eps, later, T1)
                 nxt = np.where(cur >= T1 - eps, cur, nxt)  # samples already at the step end wait
-                st = self._substep(cur, nxt)
                 done = nxt
                 uniform = np.all(cur == self.t) and np.all(done == T1) and abs(T1 - self.t - self.h) <= eps
+                offsets = np.round(out_times[ks] - self.t, 12) if (uniform and ks.size) else None
+                st = self._substep(cur, nxt, offsets)
                 if ks.size and uniform:
                     out[ks] = self._dense_uniform(st, out_times[ks])
                 else:
