@@ -156,6 +156,43 @@ def cmd_campbell(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    from .study import list_studies, load_study, run_study
+
+    if args.list:
+        for name, desc in list_studies():
+            print(f"{name}  {desc}")
+        return 0
+    if not args.study:
+        raise UsageError("study: give a study name or file (see rotbeam study --list)")
+    spec = load_study(args.study)
+    if args.samples is not None and args.samples < 2:
+        raise UsageError(f"--samples = {args.samples} is not admissible: must be an integer >= 2")
+    out = args.out or f"results/{spec.name}"
+    bar = None
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.samples or spec.samples, unit="sample", desc=spec.name, leave=False)
+    progress = (lambda done, total: bar.update(done - bar.n)) if bar else None
+    meta = run_study(spec, samples=args.samples, seed=args.seed, out_dir=out, overwrite=args.overwrite, progress=progress)
+    if bar:
+        bar.close()
+    print(f"study {spec.name}: {meta['samples']} samples (seed {meta['seed']}) in {meta['wall_s']:.1f} s, "
+          f"{meta['failures']} failed; Eq. 37 conv(N) = {meta['convergence_final']:.4e} "
+          f"(change over the last half of the samples {100 * meta['convergence_change_last_half']:.2f} %)")
+    print(f"wrote {out}/data.npz, metadata.json, bands.png, convergence.png")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .study import report
+
+    for p in report(args.dir):
+        print(f"wrote {p}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rotbeam", description="Rotating non-linear thin-walled composite beam (Piovan & Sampaio): "
                                 "modal analysis, transient simulation under a hub law, Campbell diagrams. SI units.")
@@ -189,6 +226,17 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--data", help="write the data as JSON")
     c.add_argument("--json", action="store_true", help="print the data as JSON")
     c.set_defaults(func=cmd_campbell)
+    st = sub.add_parser("study", help="run one of the paper's uncertainty studies (Monte Carlo, bands, Eq. 37)")
+    st.add_argument("study", nargs="?", help="study name (configs/studies/NAME.yaml) or a study file")
+    st.add_argument("--list", action="store_true", help="list the studies, one a line, name first")
+    st.add_argument("--samples", type=int, default=None, help="number of samples (default: the study's, 400)")
+    st.add_argument("--seed", type=int, default=None, help="seed of the numpy Generator (default: the study's)")
+    st.add_argument("--out", default=None, help="results folder (default results/NAME); an interrupted run resumes there")
+    st.add_argument("--overwrite", action="store_true", help="replace another study's results in --out")
+    st.set_defaults(func=cmd_study)
+    r = sub.add_parser("report", help="re-plot a study results folder from its saved data")
+    r.add_argument("dir", help="results folder written by rotbeam study")
+    r.set_defaults(func=cmd_report)
     return p
 
 

@@ -37,3 +37,32 @@ def campbell(speeds: np.ndarray, freqs: np.ndarray, kinds) -> plt.Figure:
     ax.grid(alpha=0.3)
     ax.legend()
     return fig
+
+
+def study_bands(data, title: str = ""):
+    """Monte Carlo tip response: sample mean, pointwise band and the mean-model response (the paper's figures)."""
+    t = data["t"]
+    fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    level = float(data["level"])
+    ax.fill_between(t, 1e3 * data["low"], 1e3 * data["high"], color="C0", alpha=0.3, lw=0,
+                    label=f"{100 * level:g} % band")
+    ax.plot(t, 1e3 * data["mean"], color="C0", lw=0.9, label="sample mean")
+    ax.plot(t, 1e3 * data["mean_model"], color="k", lw=0.6, ls="--", label="mean model")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("tip lateral displacement [mm]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best")
+    ax.set_title(title, fontsize=9)
+    return fig
+
+
+def study_convergence(data, title: str = ""):
+    """Mean-square convergence function of Eq. 37 against the number of samples."""
+    conv = data["convergence"]
+    fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
+    ax.plot(np.arange(1, conv.size + 1), conv, color="C0")
+    ax.set_xlabel("number of samples N")
+    ax.set_ylabel("conv(N)  [m s$^{1/2}$]")
+    ax.grid(alpha=0.3)
+    ax.set_title(title, fontsize=9)
+    return fig

@@ -17,11 +17,11 @@ def run(*args):
     return subprocess.run(ROTBEAM + list(args), capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.parametrize("command", [[], ["modes"], ["simulate"], ["campbell"]])
+@pytest.mark.parametrize("command", [[], ["modes"], ["simulate"], ["campbell"], ["study"], ["report"]])
 def test_help(command):
     res = run(*command, "--help")
     assert res.returncode == 0 and "usage: rotbeam" in res.stdout
-    if command:
+    if command and command[0] in ("modes", "simulate", "campbell"):
         assert "--set" in res.stdout
 
 
@@ -87,6 +87,9 @@ def test_campbell_plot_and_data(tmp_path, capsys):
         (["modes", "--count", "0"], "--count = 0"),
         (["modes", "/nonexistent/config.yaml"], "/nonexistent/config.yaml"),
         (["campbell", "--omega-max", "nan"], "--omega-max = nan"),
+        (["study", "no_such_study"], "known studies"),
+        (["study", "fig4", "--samples", "1"], "--samples = 1"),
+        (["report", "/nonexistent/folder"], "not a study results folder"),
     ],
 )
 def test_bad_input_is_one_clear_line(args, needle):
