@@ -271,6 +271,8 @@ class Stepper:
         self._tau_prev = np.where(upd, tau, self._tau_prev)
         self._has_prev |= upd
         self._r0 = np.where(keep, r0, r1)
+        # the final state's q (not the last iterate's: a sample's records must not depend on
+        # how many iterations the rest of its batch needed)
         self._track(_mv(self.system.Phi, self.eta), np.where(upd, tau, 0.0))
         self.stats.substeps += 1
         return Step(t0, t1, eta0, deta0, r0, self._r0.copy(), k_low)

@@ -57,7 +57,7 @@ def propagate(omega: np.ndarray, c: np.ndarray, tau) -> Propagator:
     """
     omega = np.asarray(omega, float)
     tau = np.broadcast_to(np.asarray(tau, float)[..., None] if np.ndim(tau) else tau, omega.shape)
-    return _propagate(omega, omega, np.asarray(c, float), tau)
+    return propagate_stiffness(omega**2, c, tau)
 
 
 def propagate_stiffness(k: np.ndarray, c: np.ndarray, tau) -> Propagator:
@@ -68,9 +68,10 @@ def propagate_stiffness(k: np.ndarray, c: np.ndarray, tau) -> Propagator:
     Taylor exponential where the closed form would cancel (|k| tau^2 small).
     """
     k, c = np.broadcast_arrays(np.asarray(k, float), np.asarray(c, float))
-    t = np.broadcast_to(np.asarray(tau, float)[..., None] if np.ndim(tau) else tau, k.shape)
+    tau = np.asarray(tau, float)
+    t = np.broadcast_to(tau if tau.shape == k.shape else (tau[..., None] if tau.ndim else tau), k.shape)
     out = _closed_form(k, c, t)
-    small = np.abs(k) * t**2 < 1e-2
+    small = (np.abs(k) * t**2 < 1e-2) & (t > 0)
     if small.any():
         sigma = np.sqrt(np.maximum(np.abs(k[small]), 1e-300))
         sigma = np.where(sigma > 1e-150, sigma, 1.0)
@@ -81,19 +82,35 @@ def propagate_stiffness(k: np.ndarray, c: np.ndarray, tau) -> Propagator:
 
 
 def _closed_form(k: np.ndarray, c: np.ndarray, t: np.ndarray) -> Propagator:
-    """e^{At} = e^{-sigma t} [cosh(s t) I + sinh(s t)/s (A + sigma I)], s^2 = sigma^2 - k, sigma = c/2;
-    P0 = (G1, E01) with the step response G1 = (1 - E00)/k; ramp = ((t - E01 - c G1)/k, G1)."""
+    """e^{At} = e^{-sigma t} [C I + S (A + sigma I)], sigma = c/2, D = sigma^2 - k, in real arithmetic:
+    D < 0: C = cos(w t), S = sin(w t)/w (w^2 = -D); D > 0: with the roots l1 = -sigma + sqrt(D)
+    (= -k / (sigma + sqrt(D)), no cancellation) and l2 = -sigma - sqrt(D), e^{-sigma t} C =
+    (e^{l1 t} + e^{l2 t})/2 and e^{-sigma t} S = (e^{l1 t} - e^{l2 t})/(2 sqrt(D)) (no overflow for
+    the stiff overdamped modes); |D| t^2 small: the series. P0 = (G1, E01) with the step response
+    G1 = (1 - E00)/k; ramp = ((t - E01 - c G1)/k, G1)."""
     sig = 0.5 * c
-    s = np.sqrt((sig**2 - k).astype(complex))
-    x = s * t
-    tiny = np.abs(x) < 1e-4
-    S = np.where(tiny, t * (1 + x**2 / 6), np.sinh(x) / np.where(tiny, 1.0, s))
-    C = np.cosh(x)
-    e = np.exp(-sig * t)
-    E00 = (e * (C + sig * S)).real
-    E01 = (e * S).real
-    E10 = -k * E01
-    E11 = (e * (C - sig * S)).real
+    D = sig**2 - k
+    x2 = np.abs(D) * t**2
+    with np.errstate(all="ignore"):
+        w = np.sqrt(np.maximum(-D, 0.0))
+        r = np.sqrt(np.maximum(D, 0.0))
+        e = np.exp(-sig * t)
+        # underdamped
+        Cu, Su = e * np.cos(w * t), e * np.sin(w * t) / np.where(w > 0, w, 1.0)
+        # overdamped
+        l1 = np.where(sig + r > 0, -k / np.where(sig + r > 0, sig + r, 1.0), -sig + r)
+        l2 = -sig - r
+        e1, e2 = np.exp(l1 * t), np.exp(l2 * t)
+        Co, So = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / np.where(r > 0, r, 1.0)
+        # nearly critical: e^{-sigma t} (1 + D t^2/2, t (1 + D t^2 / 6))
+        Cs, Ss = e * (1.0 + D * t**2 / 2), e * t * (1.0 + D * t**2 / 6)
+    series = x2 < 1e-8
+    eC = np.where(series, Cs, np.where(D < 0, Cu, Co))
+    eS = np.where(series, Ss, np.where(D < 0, Su, So))
+    E00 = eC + sig * eS
+    E01 = eS
+    E10 = -k * eS
+    E11 = eC - sig * eS
     with np.errstate(divide="ignore", invalid="ignore"):
         G1 = (1.0 - E00) / k
         R0 = (t - E01 - c * G1) / k
