@@ -141,7 +141,7 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
 
         shutil.rmtree(ckpt)
     res = run_monte_carlo(config, spec.law, spec.law_params, prob, n_samples=n, seed=s, t_end=spec.t_end,
-                          dt_out=spec.dt_out, out_dir=ckpt, progress=progress, method=spec.method)
+                          dt_out=spec.dt_out, out_dir=ckpt, progress=progress, method=spec.method, chunk_size=200)
     from .laws import make_law
 
     det = simulate(config, make_law(spec.law, **spec.law_params), spec.t_end, spec.dt_out, model=model, progress=False)
