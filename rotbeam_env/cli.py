@@ -175,7 +175,8 @@ def cmd_study(args) -> int:
 
         bar = tqdm(total=args.samples or spec.samples, unit="sample", desc=spec.name, leave=False)
     progress = (lambda done, total: bar.update(done - bar.n)) if bar else None
-    meta = run_study(spec, samples=args.samples, seed=args.seed, out_dir=out, overwrite=args.overwrite, progress=progress)
+    meta = run_study(spec, samples=args.samples, seed=args.seed, out_dir=out, overwrite=args.overwrite, progress=progress,
+                     scheduler=args.scheduler)
     if bar:
         bar.close()
     print(f"study {spec.name}: {meta['samples']} samples (seed {meta['seed']}) in {meta['wall_s']:.1f} s, "
@@ -233,6 +234,8 @@ def parser() -> argparse.ArgumentParser:
     st.add_argument("--seed", type=int, default=None, help="seed of the numpy Generator (default: the study's)")
     st.add_argument("--out", default=None, help="results folder (default results/NAME); an interrupted run resumes there")
     st.add_argument("--overwrite", action="store_true", help="replace another study's results in --out")
+    st.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run the chunks on an existing dask.distributed cluster (pip install 'rotbeam-env[dask]')")
     st.set_defaults(func=cmd_study)
     r = sub.add_parser("report", help="re-plot a study results folder from its saved data")
     r.add_argument("dir", help="results folder written by rotbeam study")

@@ -212,6 +212,27 @@ def _check_inputs(law_name, n_samples, seed, t_end, dt_out, chunk_size) -> None:
         raise ValueError(f"law_name = {law_name!r} is not admissible: known laws are {sorted(LAWS)}")
 
 
+def simulate_chunk(config_dict: dict, law_name: str, law_args: dict, sim_args: dict, t_end: float, dt_out: float,
+                   params: np.ndarray, model=None) -> dict:
+    """Simulate one chunk of samples; a pure function of its arguments (shipped to dask workers as is).
+
+    Returns the chunk record: t (K,), tip_v (n, K), params, and the per-sample scalars.
+    """
+    config = Config.from_dict(config_dict)
+    model = model if model is not None else model_from_config(config)
+    n = params.shape[0]
+    law = law_from_spec(law_name, law_args, batch_size=n)
+    sim = simulate(config, law, t_end, dt_out, k_v=sim_args["k_v"], k_theta=sim_args["k_theta"],
+                   alpha=sim_args["alpha"], model=model, progress=False)
+    tv = np.ascontiguousarray(sim.tip_v.T, dtype=np.float64)  # (n, K)
+    return {
+        "t": np.asarray(sim.t, float), "tip_v": tv, "params": params,
+        "failed": np.asarray(sim.failed, bool), "max_slope": np.asarray(sim.max_slope, float),
+        "q_norm2_integral": np.asarray(sim.q_norm2_integral, float),
+        "peak_tip_v": np.fmax.reduce(np.abs(tv), axis=1),
+    }
+
+
 def run_monte_carlo(
     config: Config,
     law_name: str,
@@ -226,6 +247,7 @@ def run_monte_carlo(
     out_dir: Path | str | None = None,
     progress: Callable[[int, int], None] | None = None,
     method: str = "mc",
+    scheduler=None,
 ) -> MonteCarloResult:
     """Simulate n_samples draws of `probability` (seeded by `seed`) over [0, t_end] [s], output every dt_out [s].
 
@@ -240,6 +262,8 @@ def run_monte_carlo(
     chunks are loaded and only the missing ones simulated, with bit-identical results.
     `progress(done, total)` is called with sample counts after every chunk (loaded or simulated).
     `method`: sampler of ProbabilityModel.sample ("mc", "lhs", "sobol").
+    `scheduler`: address of an existing dask.distributed scheduler (or a Client): the missing
+    chunks run on its workers (the model code is unchanged; results are identical to a local run).
     """
     _check_inputs(law_name, n_samples, seed, t_end, dt_out, chunk_size)
     n_samples, chunk_size, seed = int(n_samples), int(chunk_size), int(seed)
@@ -311,35 +335,59 @@ def run_monte_carlo(
     tip_v = np.full((n_samples, K), np.nan)
     scalars = {k: np.zeros(n_samples, dt) for k, dt in _SCALARS.items()}
     loaded = simulated = 0
-    for i, a in enumerate(starts):
-        b = min(a + chunk_size, n_samples)
-        idx = np.arange(a, b)
+    bounds = [(a, min(a + chunk_size, n_samples)) for a in starts]
+
+    def chunk_args(a, b):
+        law_chunk = {k: (v[a:b] if isinstance(v, np.ndarray) else v) for k, v in law_args.items()}
+        return (spec["config"], law_name, law_chunk, {k: v[a:b] for k, v in sim_args.items()}, t_end, dt_out, params[a:b])
+
+    def store(i, data):
+        a, b = bounds[i]
         path = chunk_path(out, i) if out is not None else None
-        if path is not None and path.exists():
-            data = _load_chunk(path, b - a, K, t, params[a:b])
-            loaded += 1
-        else:
-            sim = simulate(
-                config, law_all.take(idx), t_end, dt_out,
-                k_v=sim_args["k_v"][a:b], k_theta=sim_args["k_theta"][a:b], alpha=sim_args["alpha"][a:b],
-                model=model, progress=False,
-            )
-            tv = np.ascontiguousarray(sim.tip_v.T, dtype=np.float64)  # (n, K)
-            data = {
-                "t": np.asarray(sim.t, float), "tip_v": tv, "params": params[a:b],
-                "failed": np.asarray(sim.failed, bool), "max_slope": np.asarray(sim.max_slope, float),
-                "q_norm2_integral": np.asarray(sim.q_norm2_integral, float),
-                "peak_tip_v": np.fmax.reduce(np.abs(tv), axis=1),
-            }
-            del sim
-            if path is not None:
-                _atomic_write(path, lambda f, d=data: np.savez(f, **d))
-            simulated += 1
+        if path is not None:
+            _atomic_write(path, lambda f, d=data: np.savez(f, **d))
         tip_v[a:b] = data["tip_v"]
         for k in _SCALARS:
             scalars[k][a:b] = data[k]
-        if progress is not None:
-            progress(b, n_samples)
+
+    todo = []
+    for i, (a, b) in enumerate(bounds):
+        path = chunk_path(out, i) if out is not None else None
+        if path is not None and path.exists():
+            data = _load_chunk(path, b - a, K, t, params[a:b])
+            tip_v[a:b] = data["tip_v"]
+            for k in _SCALARS:
+                scalars[k][a:b] = data[k]
+            loaded += 1
+            if progress is not None:
+                progress(b, n_samples)
+        else:
+            todo.append(i)
+    if scheduler is None:
+        for i in todo:
+            a, b = bounds[i]
+            store(i, simulate_chunk(*chunk_args(a, b), model=model))
+            simulated += 1
+            if progress is not None:
+                progress(b, n_samples)
+    else:
+        # Chunks are pure functions of their arguments: any worker gives the same numbers.
+        try:
+            from dask.distributed import Client, as_completed
+        except ImportError:
+            raise ImportError("--scheduler needs dask.distributed: pip install 'rotbeam-env[dask]'") from None
+        client = scheduler if hasattr(scheduler, "submit") else Client(scheduler)
+        futures = {client.submit(simulate_chunk, *chunk_args(*bounds[i]), pure=False): i for i in todo}
+        done = loaded * chunk_size
+        for fut in as_completed(futures):
+            i = futures[fut]
+            store(i, fut.result())
+            simulated += 1
+            done = min(done + bounds[i][1] - bounds[i][0], n_samples)
+            if progress is not None:
+                progress(done, n_samples)
+        if client is not scheduler:
+            client.close()
 
     return MonteCarloResult(
         t=t, tip_v=tip_v, params=params, names=names, failed=scalars["failed"],

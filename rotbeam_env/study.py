@@ -118,8 +118,10 @@ def _atomic_save(path: Path, save) -> None:
 
 
 def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None = None, out_dir: str | Path,
-              overwrite: bool = False, progress=None) -> dict:
-    """Run the study and write its results folder; returns the metadata written."""
+              overwrite: bool = False, progress=None, scheduler=None) -> dict:
+    """Run the study and write its results folder; returns the metadata written.
+
+    `scheduler`: address of a dask.distributed scheduler to run the chunks on (identical results)."""
     out = Path(out_dir)
     meta_path = out / "metadata.json"
     n = spec.samples if samples is None else int(samples)
@@ -141,7 +143,8 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
 
         shutil.rmtree(ckpt)
     res = run_monte_carlo(config, spec.law, spec.law_params, prob, n_samples=n, seed=s, t_end=spec.t_end,
-                          dt_out=spec.dt_out, out_dir=ckpt, progress=progress, method=spec.method, chunk_size=200)
+                          dt_out=spec.dt_out, out_dir=ckpt, progress=progress, method=spec.method, chunk_size=200,
+                          scheduler=scheduler)
     from .laws import make_law
 
     det = simulate(config, make_law(spec.law, **spec.law_params), spec.t_end, spec.dt_out, model=model, progress=False)

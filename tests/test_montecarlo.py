@@ -9,7 +9,7 @@ import pytest
 from rotbeam_env.config import load_config
 from rotbeam_env.laws import make_law
 from rotbeam_env.montecarlo import MonteCarloResult, chunk_path, run_monte_carlo
-from rotbeam_env.probability import ProbabilityModel
+from rotbeam_env.probability import ProbabilityModel, RandomVariable
 from rotbeam_env.simulate import ValidityWarning, model_from_config, simulate, springs
 
 T_END, DT_OUT, N = 0.3, 0.01, 12
@@ -253,3 +253,21 @@ def test_bad_input(config, prob, kw, word):
 def test_variable_not_in_law_raises(config, prob):
     with pytest.raises(ValueError, match="V4"):
         run_monte_carlo(config, "eq39", {"T0": 0.2, "psi0": 0.5}, prob, n_samples=3, seed=0, t_end=0.1, dt_out=DT_OUT)
+
+
+def test_dask_cluster_gives_identical_results(tmp_path):
+    """Chunks run on a local dask.distributed cluster of two worker processes equal a local run bit for bit."""
+    distributed = pytest.importorskip("dask.distributed")
+    config = load_config(overrides=["beam.elements=6"])
+    prob = ProbabilityModel(random=(RandomVariable(name="V3", mean=0.1, delta=0.05),
+                                    RandomVariable(name="V4", mean=5.0, delta=0.05)))
+    kw = dict(n_samples=8, seed=11, t_end=0.2, dt_out=0.01, chunk_size=3)
+    local = run_monte_carlo(config, "eq38", {}, prob, **kw)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = run_monte_carlo(config, "eq38", {}, prob, scheduler=cluster.scheduler_address, out_dir=tmp_path / "d", **kw)
+    assert remote.chunks_simulated == 3
+    assert np.array_equal(local.tip_v, remote.tip_v) and np.array_equal(local.params, remote.params)
+    assert np.array_equal(local.q_norm2_integral, remote.q_norm2_integral)
+    # the checkpoints written from the cluster's results resume like local ones
+    again = run_monte_carlo(config, "eq38", {}, prob, out_dir=tmp_path / "d", **kw)
+    assert again.chunks_loaded == 3 and np.array_equal(again.tip_v, local.tip_v)
