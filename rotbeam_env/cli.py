@@ -3,14 +3,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_write
 from .config import ConfigError, load_config
 
 
@@ -35,19 +34,6 @@ def _params(items: list[str]) -> dict[str, float]:
         except ValueError:
             raise UsageError(f"--law-param {key} = {value!r} is not a number") from None
     return out
-
-
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the same folder, then rename: never a half-written file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 DEFAULT_LAW_PARAMS = {"eq38": {"A": 5.0}, "eq39": {"psi0": 2.0, "T0": 2.0}, "cycloidal": {"psi0": 2.0, "T0": 2.0},
@@ -104,13 +90,13 @@ def cmd_simulate(args) -> int:
     if args.out:
         out = Path(args.out)
         meta = json.dumps({"config": cfg.to_dict(), **summary}, default=float)
-        _atomic_write(out, lambda tmp: np.savez(open(tmp, "wb"), t=sim.t, tip_v=sim.tip_v[:, 0], tip_u=sim.tip_u[:, 0],
+        atomic_write(out, lambda f: np.savez(f, t=sim.t, tip_v=sim.tip_v[:, 0], tip_u=sim.tip_u[:, 0],
                                                  psi=sim.psi[:, 0], psi_dot=sim.psi_dot[:, 0], psi_ddot=sim.psi_ddot[:, 0],
                                                  meta=np.array(meta)))
     if args.plot:
         from .plots import tip_history
 
-        _atomic_write(Path(args.plot), lambda tmp: tip_history(sim, title=f"{args.law} {params}").savefig(tmp, dpi=120, format="png"))
+        atomic_write(args.plot, lambda f: tip_history(sim, title=f"{args.law} {params}").savefig(f, dpi=120, format="png"))
     if args.json:
         print(json.dumps(summary, default=float))
     else:
@@ -140,11 +126,11 @@ def cmd_campbell(args) -> int:
     kinds = [[str(k) for k in r.kinds[0]] for r in rows]
     data = {"omega_rad_s": speeds.tolist(), "frequencies_hz": freqs.tolist(), "kinds": kinds}
     if args.data:
-        _atomic_write(Path(args.data), lambda tmp: Path(tmp).write_text(json.dumps(data)))
+        atomic_write(args.data, lambda f: f.write(json.dumps(data).encode()))
     if args.out:
         from .plots import campbell
 
-        _atomic_write(Path(args.out), lambda tmp: campbell(speeds, freqs, kinds).savefig(tmp, dpi=120, format="png"))
+        atomic_write(args.out, lambda f: campbell(speeds, freqs, kinds).savefig(f, dpi=120, format="png"))
     if args.json:
         print(json.dumps(data))
     else:

@@ -12,7 +12,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from . import statistics
+from .atomic import atomic_write
 from .config import Config
 from .laws import LAWS, law_from_spec
 from .probability import ProbabilityModel
@@ -148,23 +148,6 @@ def _differences(old, new, prefix: str = "") -> list[str]:
         return out
     same = old == new or (isinstance(old, float) and isinstance(new, float) and math.isnan(old) and math.isnan(new))
     return [] if same else [f"{prefix} ({old!r} -> {new!r})"]
-
-
-def _atomic_write(path: Path, write: Callable) -> None:
-    """Write `path` via a temp file in the same folder and os.replace (never a half-written file)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def chunk_path(out_dir: Path, i: int) -> Path:
@@ -330,7 +313,7 @@ def run_monte_carlo(
                                  + "; ".join(diff) + ". Results are never mixed: use another out_dir or delete it")
         else:
             text = json.dumps({"hash": digest, "spec": spec}, indent=2, sort_keys=True, allow_nan=True)
-            _atomic_write(manifest, lambda f: f.write(text.encode("utf-8")))
+            atomic_write(manifest, lambda f: f.write(text.encode("utf-8")))
 
     tip_v = np.full((n_samples, K), np.nan)
     scalars = {k: np.zeros(n_samples, dt) for k, dt in _SCALARS.items()}
@@ -345,7 +328,7 @@ def run_monte_carlo(
         a, b = bounds[i]
         path = chunk_path(out, i) if out is not None else None
         if path is not None:
-            _atomic_write(path, lambda f, d=data: np.savez(f, **d))
+            atomic_write(path, lambda f, d=data: np.savez(f, **d))
         tip_v[a:b] = data["tip_v"]
         for k in _SCALARS:
             scalars[k][a:b] = data[k]

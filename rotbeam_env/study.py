@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .atomic import atomic_write
 from .config import ConfigError, load_config
 from .montecarlo import run_monte_carlo
 from .probability import ProbabilityModel, RandomVariable
@@ -111,12 +112,6 @@ def probability_model(spec: StudySpec, k_auto: float) -> ProbabilityModel:
     return ProbabilityModel(random=tuple(rvs))
 
 
-def _atomic_save(path: Path, save) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    save(tmp)
-    tmp.replace(path)
-
-
 def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None = None, out_dir: str | Path,
               overwrite: bool = False, progress=None, scheduler=None) -> dict:
     """Run the study and write its results folder; returns the metadata written.
@@ -153,7 +148,7 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
     data = dict(t=res.t, mean=res.mean(), std=res.std(), low=low, high=high, mean_model=det.tip_v[:, 0],
                 convergence=conv, params=res.params, names=np.array(res.names), failed=res.failed,
                 peak_tip_v=res.peak_tip_v, q_norm2_integral=res.q_norm2_integral, level=spec.level)
-    _atomic_save(out / "data.npz", lambda p: np.savez(open(p, "wb"), **data))
+    atomic_write(out / "data.npz", lambda f: np.savez(f, **data))
     import numpy
     import scipy
 
@@ -162,7 +157,7 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
             "springs_auto": model.k_auto, "k_v_mean_model": springs(config, model)[0],
             "versions": {"python": platform.python_version(), "numpy": numpy.__version__, "scipy": scipy.__version__},
             "convergence_final": float(conv[-1]), "convergence_change_last_half": float(abs(conv[-1] / conv[len(conv) // 2] - 1))}
-    _atomic_save(meta_path, lambda p: Path(p).write_text(json.dumps(meta, indent=1, default=float)))
+    atomic_write(meta_path, lambda f: f.write(json.dumps(meta, indent=1, default=float).encode()))
     report(out)
     return meta
 
@@ -179,6 +174,6 @@ def report(out_dir: str | Path) -> list[Path]:
         raise ConfigError(f"{out} is not a study results folder: {err}") from None
     title = meta.get("spec", {}).get("description", meta.get("study", ""))
     paths = [out / "bands.png", out / "convergence.png"]
-    _atomic_save(paths[0], lambda p: study_bands(data, title).savefig(p, dpi=120, format="png"))
-    _atomic_save(paths[1], lambda p: study_convergence(data, title).savefig(p, dpi=120, format="png"))
+    atomic_write(paths[0], lambda f: study_bands(data, title).savefig(f, dpi=120, format="png"))
+    atomic_write(paths[1], lambda f: study_convergence(data, title).savefig(f, dpi=120, format="png"))
     return paths
