@@ -172,6 +172,36 @@ def cmd_study(args) -> int:
     return 0
 
 
+def cmd_sensitivity(args) -> int:
+    from .sensitivity import one_at_a_time, study_sensitivity
+    from .study import load_study
+
+    spec = load_study(args.study)
+    if args.samples < 2:
+        raise UsageError(f"--samples = {args.samples} is not admissible: must be an integer >= 2 (Sobol' base samples)")
+    res = study_sensitivity(spec, n_base=args.samples, seed=args.seed)
+    for q in res["indices"].values():  # intervals from SALib's bootstrap half-widths
+        for v in q.values():
+            for k in ("S1", "ST"):
+                v[f"{k}_interval"] = [v[k] - v[f"{k}_conf"], v[k] + v[f"{k}_conf"]]
+    if args.oat_samples:
+        res["one_at_a_time"] = one_at_a_time(spec, samples=args.oat_samples, seed=args.seed)
+    if args.json:
+        print(json.dumps(res, default=float))
+        return 0
+    print(f"study {spec.name}: Sobol' indices from {res['n_evaluations']} simulations ({res['n_failed']} failed) "
+          f"in {res['wall_s']:.1f} s; +- : 95 % bootstrap half-widths")
+    for q, per in res["indices"].items():
+        print(f"  {q}")
+        for v, d in per.items():
+            print(f"    {v}: S1 {d['S1']:7.3f} +- {d['S1_conf']:.3f}   ST {d['ST']:7.3f} +- {d['ST_conf']:.3f}")
+    if "one_at_a_time" in res:
+        print("  one at a time (others at their means): time-mean std and band width of tip_v [m]")
+        for v, d in res["one_at_a_time"].items():
+            print(f"    {v}: std {d['std_mean']:.3e}   band width {d['band_width_mean']:.3e}")
+    return 0
+
+
 def cmd_report(args) -> int:
     from .study import report
 
@@ -223,6 +253,14 @@ def parser() -> argparse.ArgumentParser:
     st.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="run the chunks on an existing dask.distributed cluster (pip install 'rotbeam-env[dask]')")
     st.set_defaults(func=cmd_study)
+    se = sub.add_parser("sensitivity", help="first-order and total Sobol indices (SALib) of a study's variables")
+    se.add_argument("study", help="study name (configs/studies/NAME.yaml) or a study file")
+    se.add_argument("--samples", type=int, default=128, help="Sobol' base samples N (N (d + 2) simulations; default 128)")
+    se.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    se.add_argument("--oat-samples", type=int, default=0, metavar="M",
+                    help="also the one-at-a-time comparison with M samples per variable")
+    se.add_argument("--json", action="store_true", help="print JSON: per quantity and variable (V1..V6) S1, ST, intervals")
+    se.set_defaults(func=cmd_sensitivity)
     r = sub.add_parser("report", help="re-plot a study results folder from its saved data")
     r.add_argument("dir", help="results folder written by rotbeam study")
     r.set_defaults(func=cmd_report)

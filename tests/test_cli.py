@@ -17,7 +17,7 @@ def run(*args):
     return subprocess.run(ROTBEAM + list(args), capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.parametrize("command", [[], ["modes"], ["simulate"], ["campbell"], ["study"], ["report"]])
+@pytest.mark.parametrize("command", [[], ["modes"], ["simulate"], ["campbell"], ["study"], ["report"], ["sensitivity"]])
 def test_help(command):
     res = run(*command, "--help")
     assert res.returncode == 0 and "usage: rotbeam" in res.stdout
@@ -90,9 +90,20 @@ def test_campbell_plot_and_data(tmp_path, capsys):
         (["study", "no_such_study"], "known studies"),
         (["study", "fig4", "--samples", "1"], "--samples = 1"),
         (["report", "/nonexistent/folder"], "not a study results folder"),
+        (["sensitivity", "fig4", "--samples", "1"], "--samples = 1"),
     ],
 )
 def test_bad_input_is_one_clear_line(args, needle):
     res = run(*args)
     assert res.returncode == 2
     assert needle in res.stderr and "Traceback" not in res.stderr
+
+
+def test_sensitivity_json_contract(tiny_study, capsys):
+    assert main(["sensitivity", str(tiny_study()), "--samples", "4", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    for q in ("peak_abs_tip_v", "rms_tip_v_after", "final_tip_v"):
+        for v in ("V3", "V5", "V6"):
+            d = data["indices"][q][v]
+            assert d["S1_interval"][0] <= d["S1"] <= d["S1_interval"][1]
+            assert d["ST_interval"][0] <= d["ST"] <= d["ST_interval"][1]

@@ -14,28 +14,6 @@ from rotbeam_env.study import STUDIES_DIR, list_studies, load_study, report, run
 PAPER_FIGURES = {"fig3", "fig4", "fig5", "fig6a", "fig6b", "fig7", "fig8", "fig9a", "fig9b"}
 
 
-def small(tmp_path, name="tiny", seed=3, extra=""):
-    """A short Eq. 39 study on a coarse beam (same schema as configs/studies)."""
-    (tmp_path / "beam.yaml").write_text("beam:\n  elements: 6\n")
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(f"""name: {name}
-description: "tiny Eq. 39 study"
-config: beam.yaml
-law: eq39
-law_params: {{psi0: 2.0, T0: 0.3}}
-t_end: 0.4
-dt_out: 0.01
-samples: 6
-seed: {seed}
-level: 0.95
-variables:
-  V3: {{mean: 0.1, delta: 0.05}}
-  V5: {{mean: 0.3, delta: 0.05}}
-  V6: {{mean: 2.0, delta: 0.05}}
-{extra}""")
-    return load_study(path)
-
-
 def test_every_paper_figure_has_a_study_file():
     names = {n for n, _ in list_studies()}
     assert PAPER_FIGURES <= names
@@ -54,8 +32,8 @@ def test_list_command_prints_names_first():
     assert PAPER_FIGURES <= set(first)
 
 
-def test_run_writes_data_metadata_plots_and_is_reproducible(tmp_path):
-    spec = small(tmp_path)
+def test_run_writes_data_metadata_plots_and_is_reproducible(tmp_path, tiny_study):
+    spec = load_study(tiny_study())
     meta = run_study(spec, out_dir=tmp_path / "a")
     d = np.load(tmp_path / "a" / "data.npz")
     K = int(round(spec.t_end / spec.dt_out)) + 1
@@ -69,20 +47,20 @@ def test_run_writes_data_metadata_plots_and_is_reproducible(tmp_path):
     assert np.array_equal(d["mean"], d2["mean"]) and np.array_equal(d["params"], d2["params"])
 
 
-def test_rerun_in_same_folder_resumes_and_other_study_is_refused(tmp_path):
-    spec = small(tmp_path)
+def test_rerun_in_same_folder_resumes_and_other_study_is_refused(tmp_path, tiny_study):
+    spec = load_study(tiny_study())
     run_study(spec, out_dir=tmp_path / "r")
     again = run_study(spec, out_dir=tmp_path / "r")
     assert again["chunks_simulated"] == 0 and again["chunks_loaded"] >= 1
-    other = small(tmp_path, seed=4)
+    other = load_study(tiny_study(seed=4))
     with pytest.raises(ConfigError, match="another study"):
         run_study(other, out_dir=tmp_path / "r")
     run_study(other, out_dir=tmp_path / "r", overwrite=True)
     assert json.loads((tmp_path / "r" / "metadata.json").read_text())["seed"] == 4
 
 
-def test_report_replots_without_simulating(tmp_path):
-    spec = small(tmp_path)
+def test_report_replots_without_simulating(tmp_path, tiny_study):
+    spec = load_study(tiny_study())
     run_study(spec, out_dir=tmp_path / "p")
     (tmp_path / "p" / "bands.png").unlink()
     paths = report(tmp_path / "p")
@@ -95,7 +73,6 @@ def test_bad_study_files(tmp_path):
     with pytest.raises(ConfigError, match="unknown"):
         load_study("no_such_study")
     with pytest.raises(ConfigError, match="level"):
-        small(tmp_path, extra="").__class__  # noqa: B018  (valid file first)
         p = tmp_path / "bad.yaml"
         p.write_text("law: eq38\nt_end: 1\nlevel: 1.5\n")
         load_study(p)
