@@ -39,8 +39,11 @@ def campbell(speeds: np.ndarray, freqs: np.ndarray, kinds) -> plt.Figure:
     return fig
 
 
-def study_bands(data, title: str = ""):
-    """Monte Carlo tip response: sample mean, pointwise band and the mean-model response (the paper's figures)."""
+def study_bands(data, title: str = "", window: tuple[float, float] | None = None):
+    """Monte Carlo tip response: sample mean, pointwise band and the mean-model response (the paper's figures).
+
+    `window` (t0, t1) [s]: a detail of that time window (Fig. 8(b)).
+    """
     t = data["t"]
     fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
     level = float(data["level"])
@@ -53,6 +56,12 @@ def study_bands(data, title: str = ""):
     ax.grid(alpha=0.3)
     ax.legend(loc="best")
     ax.set_title(title, fontsize=9)
+    if window is not None:
+        sel = (t >= window[0]) & (t <= window[1])
+        ax.set_xlim(*window)
+        lo, hi = 1e3 * np.min(data["low"][sel]), 1e3 * np.max(data["high"][sel])
+        pad = 0.05 * (hi - lo + 1e-30)
+        ax.set_ylim(lo - pad, hi + pad)
     return fig
 
 
@@ -60,9 +69,14 @@ def study_convergence(data, title: str = ""):
     """Mean-square convergence function of Eq. 37 against the number of samples."""
     conv = data["convergence"]
     fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
-    ax.plot(np.arange(1, conv.size + 1), conv, color="C0")
+    ax.plot(np.arange(1, conv.size + 1), conv / conv[-1], color="C0", label="full dof vector")
+    if "convergence_tip" in data:
+        tip = data["convergence_tip"]
+        ax.plot(np.arange(1, tip.size + 1), tip / tip[-1], color="C1", lw=0.9, label="tip displacement only")
+    ax.axhspan(0.99, 1.01, color="0.85", zorder=0, label="±1 % of the final value")
     ax.set_xlabel("number of samples N")
-    ax.set_ylabel("conv(N)  [m s$^{1/2}$]")
+    ax.set_ylabel("conv(N) / conv(N_MS)  (Eq. 37)")
+    ax.legend()
     ax.grid(alpha=0.3)
     ax.set_title(title, fontsize=9)
     return fig

@@ -18,13 +18,14 @@ import yaml
 
 from .atomic import atomic_write
 from .config import ConfigError, load_config
+from . import statistics
 from .montecarlo import run_monte_carlo
 from .probability import ProbabilityModel, RandomVariable
 from .simulate import model_from_config, simulate, springs
 
 STUDIES_DIR = Path(__file__).resolve().parents[1] / "configs" / "studies"
 _KEYS = {"name", "description", "config", "law", "law_params", "t_end", "dt_out", "samples", "seed", "level",
-         "method", "variables", "plots"}
+         "method", "variables", "plots", "detail"}
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class StudySpec:
     variables: dict  # V -> {"mean": float | "auto", "delta": float}
     source: str = ""  # the study file
     plots: list = field(default_factory=lambda: ["bands", "convergence"])
+    detail: list | None = None  # [t0, t1] [s]: also a zoomed band plot of that window (Fig. 8(b))
 
 
 def list_studies() -> list[tuple[str, str]]:
@@ -83,6 +85,7 @@ def load_study(name_or_file: str | Path) -> StudySpec:
             seed=int(raw.get("seed", 0)), level=float(raw.get("level", 0.98)), method=str(raw.get("method", "mc")),
             variables=dict(raw.get("variables") or {}), source=str(path),
             plots=list(raw.get("plots", ["bands", "convergence"])),
+            detail=[float(x) for x in raw["detail"]] if raw.get("detail") is not None else None,
         )
     except KeyError as err:
         raise ConfigError(f"study file {path}: missing key {err.args[0]!r}") from None
@@ -90,6 +93,8 @@ def load_study(name_or_file: str | Path) -> StudySpec:
         raise ConfigError(f"study file {path}: {err}") from None
     if not 0.0 < spec.level < 1.0:
         raise ConfigError(f"study file {path}: level = {spec.level} is not admissible: must be in (0, 1)")
+    if spec.detail is not None and not (len(spec.detail) == 2 and 0 <= spec.detail[0] < spec.detail[1] <= spec.t_end):
+        raise ConfigError(f"study file {path}: detail = {spec.detail} is not admissible: must be [t0, t1] with 0 <= t0 < t1 <= t_end")
     return spec
 
 
@@ -145,8 +150,12 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
     det = simulate(config, make_law(spec.law, **spec.law_params), spec.t_end, spec.dt_out, model=model, progress=False)
     low, high = res.band(spec.level)
     conv = res.convergence()
-    data = dict(t=res.t, mean=res.mean(), std=res.std(), low=low, high=high, mean_model=det.tip_v[:, 0],
-                convergence=conv, params=res.params, names=np.array(res.names), failed=res.failed,
+    # Eq. 37 also with the tip displacement alone (the cheaper variant of physics.md §11)
+    ok = ~res.failed
+    conv_tip = statistics.convergence(statistics.norm2_integral(res.t, res.tip_v[ok]))
+    detail = np.array(spec.detail if spec.detail is not None else [np.nan, np.nan], float)
+    data = dict(detail=detail, t=res.t, mean=res.mean(), std=res.std(), low=low, high=high, mean_model=det.tip_v[:, 0],
+                convergence=conv, convergence_tip=conv_tip, params=res.params, names=np.array(res.names), failed=res.failed,
                 peak_tip_v=res.peak_tip_v, q_norm2_integral=res.q_norm2_integral, level=spec.level)
     atomic_write(out / "data.npz", lambda f: np.savez(f, **data))
     import numpy
@@ -176,4 +185,8 @@ def report(out_dir: str | Path) -> list[Path]:
     paths = [out / "bands.png", out / "convergence.png"]
     atomic_write(paths[0], lambda f: study_bands(data, title).savefig(f, dpi=120, format="png"))
     atomic_write(paths[1], lambda f: study_convergence(data, title).savefig(f, dpi=120, format="png"))
+    if "detail" in data and np.all(np.isfinite(data["detail"])):
+        paths.append(out / "bands_detail.png")
+        window = tuple(data["detail"])
+        atomic_write(paths[2], lambda f: study_bands(data, f"{title} (detail)", window=window).savefig(f, dpi=120, format="png"))
     return paths

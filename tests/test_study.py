@@ -80,3 +80,14 @@ def test_bad_study_files(tmp_path):
     p.write_text("law: eq38\nt_end: 1\nsurprise: 1\n")
     with pytest.raises(ConfigError, match="surprise"):
         load_study(p)
+
+
+def test_detail_window_and_tip_only_convergence(tmp_path, tiny_study):
+    spec = load_study(tiny_study(extra="detail: [0.1, 0.3]\n"))
+    run_study(spec, out_dir=tmp_path / "d")
+    assert (tmp_path / "d" / "bands_detail.png").read_bytes()[:4] == b"\x89PNG"
+    d = np.load(tmp_path / "d" / "data.npz")
+    assert d["convergence_tip"].shape == d["convergence"].shape == (6,)
+    assert np.all(d["convergence_tip"] > 0) and np.all(d["convergence_tip"] < d["convergence"])  # tip is one dof of Q
+    with pytest.raises(ConfigError, match="detail"):
+        load_study(tiny_study(name="bad", extra="detail: [0.3, 0.1]\n"))

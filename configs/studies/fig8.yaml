@@ -19,3 +19,4 @@ variables:                # V1 k_v, V2 k_theta, V3 alpha, V4 A, V5 T0, V6 psi0
   V3: {mean: 0.1, delta: 0.05}
   V5: {mean: 2.0, delta: 0.05}
   V6: {mean: 2.0, delta: 0.05}
+detail: [1.7, 2.5]        # [s]: Fig. 8(b), the window around the end of the manoeuvre T0 = 2 s
