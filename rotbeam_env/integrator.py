@@ -136,7 +136,10 @@ class Stepper:
         s = self.system
         sl = slice(None) if idx is None else idx
         w, a = hub[0][:, None], hub[1][:, None]
-        r = w**2 * (s.fA[sl] + eta) - a * s.fT[sl] + _mv(s.Ghat[sl], 0.5 * a * eta + w * deta)
+        if np.any(w) or np.any(a):
+            r = w**2 * (s.fA[sl] + eta) - a * s.fT[sl] + _mv(s.Ghat[sl], 0.5 * a * eta + w * deta)
+        else:  # hub at rest (after a manoeuvre): no rotation-induced terms
+            r = np.zeros_like(eta)
         q = _mv(s.Phi[sl], eta)
         if self.model.nonlinear:
             r = r - _mv(s.PhiT[sl], internal_force(self.model, q))
