@@ -26,18 +26,14 @@ solved for: X1 = base + W rho(X1).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, NamedTuple
+from typing import Callable
 
 import numpy as np
 
 from .modal import ModalSystem, modal_system  # noqa: F401  (re-exported)
 from .model import BeamModel, internal_force, strains, tangent
+from .dense import DenseOutput, Step, _mv
 from .propagator import Propagator, propagate, propagate_stiffness
-
-
-def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Batched matrix-vector product (B, m, n) x (B, n) -> (B, m)."""
-    return np.matmul(A, x[..., None])[..., 0]
 
 
 @dataclass
@@ -51,20 +47,8 @@ class Stats:
     q_norm2_integral: np.ndarray | None = None  # (B,) int ||q||^2 dt (Eq. 37 integrand) [m^2 s]
 
 
-class Step(NamedTuple):
-    """What dense output needs of one (sub)step: per-sample arrays."""
-
-    t0: np.ndarray  # (B,)
-    t1: np.ndarray  # (B,)
-    eta0: np.ndarray  # (B, n)
-    deta0: np.ndarray
-    r0: np.ndarray
-    r1: np.ndarray
-    k_low: np.ndarray  # (B, k) stiffness of the re-linearised low modes over this step [1/s^2]
-
-
 @dataclass
-class Stepper:
+class Stepper(DenseOutput):
     """Advances B samples of Eq. 28 under a hub law; the state is (eta, eta') in the modal basis.
 
     `h` step [s]; `rtol` tolerance of the end-of-step solve (relative, modal energy norm);
@@ -348,72 +332,6 @@ class Stepper:
         # a deflection of ten lengths is past anything physical: call it divergence
         too_far = alive & (np.abs(q1).max(-1) > 10.0 * self.model.length)
         self._fail(np.flatnonzero(too_far), self.t, diverged=True)
-
-    # -- dense output ---------------------------------------------------------------------
-    def _project(self, eta, deta) -> np.ndarray:
-        x = np.where(self._vel[None, :, None], deta[:, None, :], eta[:, None, :])
-        return np.einsum("bpm,bpm->bp", self._P, x)
-
-    def probe_now(self) -> np.ndarray:
-        """Probe values of the current state, (B, n_p)."""
-        return self._project(self.eta, self.deta)
-
-    def _dense(self, st: Step, tk: float) -> np.ndarray:
-        """Probe values at instant tk from the step's exact propagators, (B, n_p)."""
-        span = np.maximum(st.t1 - st.t0, 0.0)
-        tau = np.clip(tk - st.t0, 0.0, span)
-        h = np.where(span > 0, span, 1.0)[:, None, None]
-        p = self._low(self._prop(tau), tau, st.k_low)
-        g = (tau[:, None, None] * p.P0 - p.P2) / h  # weight of (r1 - r0)
-        dr = st.r1 - st.r0
-        eta = p.E00 * st.eta0 + p.E01 * st.deta0 + p.P0[..., 0] * st.r0 + g[..., 0] * dr
-        deta = p.E10 * st.eta0 + p.E11 * st.deta0 + p.P0[..., 1] * st.r0 + g[..., 1] * dr
-        return self._project(eta, deta)
-
-    def _dense_weights(self, offsets: tuple) -> np.ndarray:
-        """Probe weights of (eta0, eta0', r0, r1 - r0) at the offsets of a uniform step, (B, m n_p, 4 n)."""
-        if offsets not in self._dense_cache:
-            if len(self._dense_cache) > 16:
-                self._dense_cache.clear()
-            rows = []
-            for tau in offsets:
-                p = self._uniform(float(tau))
-                g = (tau * p.P0 - p.P2) / self.h
-                disp = np.concatenate([p.E00, p.E01, p.P0[..., 0], g[..., 0]], -1)  # (B, 4n)
-                vel = np.concatenate([p.E10, p.E11, p.P0[..., 1], g[..., 1]], -1)
-                coef = np.where(self._vel[None, :, None], vel[:, None, :], disp[:, None, :])  # (B, n_p, 4n)
-                coef = coef.reshape(coef.shape[:2] + (4, self.n))
-                coef[..., : self.k] = 0.0  # the low modes are marched per step (_dense_low)
-                rows.append(coef.reshape(coef.shape[:2] + (-1,)) * np.tile(self._P, (1, 1, 4)))
-            self._dense_cache[offsets] = np.concatenate(rows, axis=1)
-        return self._dense_cache[offsets]
-
-    def _dense_low(self, st: Step, offsets: np.ndarray) -> np.ndarray:
-        """Probe contributions of the low modes at the offsets (m,) of a uniform step, (m, B, n_p).
-
-        Their propagators change every step: one vectorised evaluation serves all offsets.
-        """
-        k = self.k
-        p = self._low_dense
-        if p is None or p.E00.shape[0] != len(offsets):
-            shape = (len(offsets),) + st.k_low.shape  # (m, B, k)
-            p = propagate_stiffness(np.broadcast_to(st.k_low, shape), np.broadcast_to(self.system.c[:, :k], shape),
-                                    offsets[:, None])
-        ramp = offsets[:, None, None, None] * p.P0 - p.P2  # (m, B, k, 2): response to the forcing s
-        r0, dr = st.r0[:, :k], (st.r1 - st.r0)[:, :k] / self.h
-        e0, d0 = st.eta0[:, :k], st.deta0[:, :k]
-        eta = p.E00 * e0 + p.E01 * d0 + p.P0[..., 0] * r0 + ramp[..., 0] * dr
-        deta = p.E10 * e0 + p.E11 * d0 + p.P0[..., 1] * r0 + ramp[..., 1] * dr
-        x = np.where(self._vel[None, None, :, None], deta[:, :, None, :], eta[:, :, None, :])  # (m, B, n_p, k)
-        return np.einsum("bpk,mbpk->mbp", self._P[:, :, :k], x)
-
-    def _dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
-        """All outputs of a uniform step (every sample from the same t0 over h), (m, B, n_p)."""
-        offsets = tuple(np.round(times - st.t0[0], 12))
-        low = self._dense_low(st, np.array(offsets))
-        x = np.concatenate([st.eta0, st.deta0, st.r0, st.r1 - st.r0], -1)
-        val = _mv(self._dense_weights(offsets), x)
-        return np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1) + low
 
     # -- public -----------------------------------------------------------------------------
     def advance(self, t_target: float, out_times=(), callback: Callable | None = None) -> np.ndarray:
