@@ -267,7 +267,37 @@ class ConstantSpeed(Law):
         return np.full(self.batch_size, np.inf)
 
 
-LAWS: dict[str, type[Law]] = {c.name: c for c in (StepAcceleration, SmoothRule, Cycloidal, SpinUp, ConstantSpeed)}
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ConstantAcceleration(Law):
+    """Zero-order hold of the hub acceleration from t0 on: psi = psi0 + omega0 (t - t0) + accel (t - t0)^2 / 2.
+
+    The law of one control interval of a controlled manoeuvre: the integrator switches to a new
+    one at every interval (Stepper.set_law), so psi and psi' stay continuous and psi'' jumps
+    exactly at the interval boundaries. The same polynomial holds before t0 (it is not queried there).
+    """
+
+    name: ClassVar[str] = "hold"
+    param_names: ClassVar[tuple[str, ...]] = ("psi0", "omega0", "accel", "t0")
+    rules: ClassVar[tuple[str, ...]] = ("finite", "finite", "finite", "finite")
+    psi0: np.ndarray  # hub angle at t0 [rad], (B,)
+    omega0: np.ndarray  # hub rate at t0 [rad/s]
+    accel: np.ndarray  # held hub acceleration [rad/s^2]
+    t0: np.ndarray  # start of the interval [s]
+
+    def _evaluate(self, t, side):
+        tau = t - self.t0
+        return (self.psi0 + self.omega0 * tau + 0.5 * self.accel * tau**2, self.omega0 + self.accel * tau,
+                np.broadcast_to(self.accel, np.shape(tau)).copy())
+
+    def breakpoints(self):
+        return np.empty((self.batch_size, 0))
+
+    def end_of_manoeuvre(self):
+        return np.where(self.accel == 0, np.where(self.omega0 == 0, self.t0, np.inf), np.inf)
+
+
+LAWS: dict[str, type[Law]] = {c.name: c for c in (StepAcceleration, SmoothRule, Cycloidal, SpinUp, ConstantSpeed,
+                                                  ConstantAcceleration)}
 
 
 def make_law(name: str, **params) -> Law:
