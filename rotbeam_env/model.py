@@ -33,8 +33,6 @@ class BeamModel:
     K0: np.ndarray  # (S, n, n) elastic stiffness without hub springs [N/m]
     G: np.ndarray  # (S, n, n) gyroscopic, skew [kg]
     loads: element.LoadBasis  # each (S, n)
-    B: np.ndarray  # (S, n_q, 4, 6) strain operator
-    wq: np.ndarray  # (n_q,) quadrature weights on [0, 1]
     constants: Constants  # each (S, 1)
     k_auto: float  # 10^2 max_i K_ii of the assembled elastic K (physics.md §7)
     rhoA: np.ndarray  # (S,)
@@ -118,8 +116,6 @@ def build_model(
         K0=K_full[(slice(None),) + sub],
         G=assembly.matrix(Ge, n_elem)[(slice(None),) + sub],
         loads=loads,
-        B=element.strain_operator(sf),
-        wq=w,
         constants=Constants(col(sec["EA"]), col(sec["EI"]), col(sec["EI4"]), col(shear), col(gi)),
         k_auto=k_auto,
         rhoA=sec["rhoA"],

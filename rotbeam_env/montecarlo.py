@@ -194,6 +194,37 @@ def _check_inputs(law_name, n_samples, seed, t_end, dt_out, chunk_size) -> None:
         raise ValueError(f"law_name = {law_name!r} is not admissible: known laws are {sorted(LAWS)}")
 
 
+def check_targets(law_name: str, names) -> None:
+    """Every variable's target must exist: a law parameter of `law_name` or a simulate keyword."""
+    law_cls = LAWS[law_name]
+    for name in names:
+        kind, target = TARGETS[name]
+        if kind == "law" and target not in law_cls.param_names:
+            raise ValueError(f"variable {name} ({target}) is not a parameter of law {law_name!r} "
+                             f"(its parameters: {', '.join(law_cls.param_names)})")
+
+
+def simulator_arguments(config: Config, model, law_name: str, law_fixed: Mapping, names, params: np.ndarray):
+    """Map drawn variables (n, len(names)) onto simulate keywords and law parameters.
+
+    Returns (sim_args, law_args): sim_args k_v, k_theta, alpha, each (n,), from V1-V3 or the
+    config's means; law_args from law_fixed overridden by V4-V6 ((n,) arrays).
+    """
+    check_targets(law_name, names)
+    n = params.shape[0]
+    kv0, kt0 = springs(config, model)
+    sim_default = {"k_v": kv0, "k_theta": kt0, "alpha": float(config.beam.clamp_angle)}
+    sim_args = {k: np.full(n, v, float) for k, v in sim_default.items()}
+    law_args = dict(law_fixed)
+    for j, name in enumerate(names):
+        kind, target = TARGETS[name]
+        (sim_args if kind == "sim" else law_args)[target] = params[:, j].copy()
+    missing = [p for p in LAWS[law_name].param_names if p not in law_args]
+    if missing:
+        raise ValueError(f"law {law_name!r}: parameters {missing} are neither in law_fixed nor in the probability model")
+    return sim_args, law_args
+
+
 def simulate_chunk(config_dict: dict, law_name: str, law_args: dict, sim_args: dict, t_end: float, dt_out: float,
                    params: np.ndarray, model=None) -> dict:
     """Simulate one chunk of samples; a pure function of its arguments (shipped to dask workers as is).
@@ -253,29 +284,15 @@ def run_monte_carlo(
     if not isinstance(probability, ProbabilityModel):
         raise ValueError(f"probability = {probability!r} is not a ProbabilityModel")
     law_fixed = dict(law_fixed or {})
-    law_cls = LAWS[law_name]
     names = probability.names
-    for name in names:
-        kind, target = TARGETS[name]
-        if kind == "law" and target not in law_cls.param_names:
-            raise ValueError(f"variable {name} ({target}) is not a parameter of law {law_name!r} "
-                             f"(its parameters: {', '.join(law_cls.param_names)})")
+    check_targets(law_name, names)
 
     # Draw everything first: the numbers do not depend on chunk_size or on resuming.
     params = probability.sample(n_samples, np.random.default_rng(seed), method)
 
     model = model_from_config(config)
-    kv0, kt0 = springs(config, model)
-    sim_default = {"k_v": kv0, "k_theta": kt0, "alpha": float(config.beam.clamp_angle)}
-    sim_args = {k: np.full(n_samples, v, float) for k, v in sim_default.items()}
-    law_args = dict(law_fixed)
-    for j, name in enumerate(names):
-        kind, target = TARGETS[name]
-        (sim_args if kind == "sim" else law_args)[target] = params[:, j].copy()
-    missing = [p for p in law_cls.param_names if p not in law_args]
-    if missing:
-        raise ValueError(f"law {law_name!r}: parameters {missing} are neither in law_fixed nor in the probability model")
-    law_all = law_from_spec(law_name, law_args, batch_size=n_samples)  # validates every sample's parameters up front
+    sim_args, law_args = simulator_arguments(config, model, law_name, law_fixed, names, params)
+    law_from_spec(law_name, law_args, batch_size=n_samples)  # validates every sample's parameters up front
 
     t = dt_out * np.arange(int(np.floor(t_end / dt_out + 1e-9)) + 1)
     K = t.size

@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from .config import load_config
-from .laws import LAWS, law_from_spec
-from .montecarlo import TARGETS, run_monte_carlo
+from .laws import law_from_spec
+from .montecarlo import run_monte_carlo, simulator_arguments
 from .probability import ProbabilityModel
-from .simulate import model_from_config, simulate, springs
+from .simulate import model_from_config, simulate
 from .study import StudySpec, _config_path, load_study, probability_model
 
 #: Scalar quantities of interest of `study_sensitivity`, in output order.
@@ -114,19 +114,8 @@ def _spec(name_or_file) -> StudySpec:
 
 def _simulate_params(spec: StudySpec, config, model, names, params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Simulate every row of params (n, len(names)) in chunks of CHUNK; -> t (K,), tip_v (n, K), end of manoeuvre (n,)."""
-    law_cls = LAWS[spec.law]
-    for name in names:
-        kind, target = TARGETS[name]
-        if kind == "law" and target not in law_cls.param_names:
-            raise ValueError(f"variable {name} ({target}) is not a parameter of law {spec.law!r}")
     n = params.shape[0]
-    kv0, kt0 = springs(config, model)
-    sim_args = {"k_v": np.full(n, kv0, float), "k_theta": np.full(n, kt0, float),
-                "alpha": np.full(n, float(config.beam.clamp_angle))}
-    law_args = dict(spec.law_params)
-    for j, name in enumerate(names):
-        kind, target = TARGETS[name]
-        (sim_args if kind == "sim" else law_args)[target] = params[:, j].copy()
+    sim_args, law_args = simulator_arguments(config, model, spec.law, spec.law_params, names, params)
     law_all = law_from_spec(spec.law, law_args, batch_size=n)
     t_man = np.asarray(law_all.end_of_manoeuvre(), float)
     parts, t = [], None
