@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +25,7 @@ from .simulate import model_from_config, simulate, springs
 
 STUDIES_DIR = Path(__file__).resolve().parents[1] / "configs" / "studies"
 _KEYS = {"name", "description", "config", "law", "law_params", "t_end", "dt_out", "samples", "seed", "level",
-         "method", "variables", "plots", "detail"}
+         "method", "variables", "detail"}
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,6 @@ class StudySpec:
     method: str
     variables: dict  # V -> {"mean": float | "auto", "delta": float}
     source: str = ""  # the study file
-    plots: list = field(default_factory=lambda: ["bands", "convergence"])
     detail: list | None = None  # [t0, t1] [s]: also a zoomed band plot of that window (Fig. 8(b))
 
 
@@ -84,7 +83,6 @@ def load_study(name_or_file: str | Path) -> StudySpec:
             t_end=float(raw["t_end"]), dt_out=float(raw.get("dt_out", 1e-3)), samples=int(raw.get("samples", 400)),
             seed=int(raw.get("seed", 0)), level=float(raw.get("level", 0.98)), method=str(raw.get("method", "mc")),
             variables=dict(raw.get("variables") or {}), source=str(path),
-            plots=list(raw.get("plots", ["bands", "convergence"])),
             detail=[float(x) for x in raw["detail"]] if raw.get("detail") is not None else None,
         )
     except KeyError as err:
@@ -158,13 +156,12 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
                 convergence=conv, convergence_tip=conv_tip, params=res.params, names=np.array(res.names), failed=res.failed,
                 peak_tip_v=res.peak_tip_v, q_norm2_integral=res.q_norm2_integral, level=spec.level)
     atomic_write(out / "data.npz", lambda f: np.savez(f, **data))
-    import numpy
     import scipy
 
     meta = {**identity, "config": config.to_dict(), "wall_s": time.perf_counter() - start, "failures": res.n_failed,
             "chunks_loaded": res.chunks_loaded, "chunks_simulated": res.chunks_simulated,
             "springs_auto": model.k_auto, "k_v_mean_model": springs(config, model)[0],
-            "versions": {"python": platform.python_version(), "numpy": numpy.__version__, "scipy": scipy.__version__},
+            "versions": {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__},
             "convergence_final": float(conv[-1]), "convergence_change_last_half": float(abs(conv[-1] / conv[len(conv) // 2] - 1))}
     atomic_write(meta_path, lambda f: f.write(json.dumps(meta, indent=1, default=float).encode()))
     report(out)

@@ -17,4 +17,3 @@ variables:                # V1 k_v, V2 k_theta, V3 alpha, V4 A, V5 T0, V6 psi0
   V2: {mean: auto, delta: 0.05}
   V3: {mean: 0.1, delta: 0.05}
   V4: {mean: 5.0, delta: 0.05}
-plots: [convergence]
