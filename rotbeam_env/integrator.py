@@ -75,6 +75,8 @@ class Stepper(DenseOutput):
         self.diverged = np.zeros(B, bool)
         self.t_fail = np.full(B, np.inf)
         self.newton = np.zeros(B, bool)  # samples on Newton (they needed it in their last step)
+        self._Jinv = np.full((B, n, n), np.nan)  # each sample's last inverse Newton Jacobian (chord method)
+        self._J_ok = np.zeros(B, bool)
         self.stats = Stats(max_slope=np.zeros(B), max_rotation=np.zeros(B), q_norm2_integral=np.zeros(B))
         self._cache: dict[tuple, Propagator] = {}
         self._dense_cache: dict[tuple, np.ndarray] = {}
@@ -126,7 +128,7 @@ class Stepper(DenseOutput):
             r = np.zeros_like(eta)
         q = _mv(s.Phi[sl], eta)
         if self.model.nonlinear:
-            r = r - _mv(s.PhiT[sl], internal_force(self.model, q))
+            r = r - _mv(s.PhiT[sl], internal_force(self.model if idx is None else self.model.take(idx), q))
         r[:, : self.k] += self._shift[sl] * eta[:, : self.k]  # moved into the propagator
         self.stats.evaluations += 1
         return r, q
@@ -264,16 +266,38 @@ class Stepper(DenseOutput):
         self.stats.substeps += 1
         return Step(t0, t1, eta0, deta0, r0, self._r0.copy(), k_low)
 
-    def _newton(self, idx, hub, base_e, base_d, w1, r1):
-        """Newton on R(r1) = r1 - rho(base + W r1) for the samples idx; returns (r1, converged)."""
+    def _jacobian_inverse(self, idx, hub, w1, q1):
+        """(I - d rho/d r1)^-1 for the samples idx at the iterate q1, (len(idx), n, n); NaN where singular."""
         s = self.system
         w, a = hub
-        ok = np.zeros(idx.size, bool)
         eye = np.eye(self.n)
         D_deta = w[:, None, None] * s.Ghat[idx]  # d rho / d eta'
-        D_lin = (w**2)[:, None, None] * eye + 0.5 * a[:, None, None] * s.Ghat[idx]
+        D_eta = (w**2)[:, None, None] * eye + 0.5 * a[:, None, None] * s.Ghat[idx]
         low = np.arange(self.k)
-        D_lin[:, low, low] += self._shift[idx]  # the re-linearised part moved into the propagator
+        D_eta[:, low, low] += self._shift[idx]  # the re-linearised part moved into the propagator
+        if self.model.nonlinear:
+            D_eta = D_eta - s.PhiT[idx] @ tangent(self.model.take(idx), q1) @ s.Phi[idx]
+        J = eye - D_eta * w1[:, None, :, 0] - D_deta * w1[:, None, :, 1]
+        with np.errstate(all="ignore"):
+            try:
+                return np.linalg.inv(J)
+            except np.linalg.LinAlgError:
+                out = np.full_like(J, np.nan)
+                for m in range(J.shape[0]):  # rare: find the singular ones
+                    try:
+                        out[m] = np.linalg.inv(J[m])
+                    except np.linalg.LinAlgError:
+                        pass
+                return out
+
+    def _newton(self, idx, hub, base_e, base_d, w1, r1):
+        """Newton on R(r1) = r1 - rho(base + W r1) for the samples idx; returns (r1, converged).
+
+        A chord method: the inverse Jacobian of a sample's last Newton step is reused while it
+        contracts the residual by 4 per iteration, and refreshed (at the current iterate) where
+        it does not; the converged r1 is the same, only the cost of the tangent is saved."""
+        ok = np.zeros(idx.size, bool)
+
         def residual(r):
             eta1 = base_e + w1[..., 0] * r
             deta1 = base_d + w1[..., 1] * r
@@ -282,30 +306,37 @@ class Stepper(DenseOutput):
             return R, q1, self._norm(w1[..., 0] * R, w1[..., 1] * R, idx), self._norm(eta1, deta1, idx)
 
         R, q1, nR, scale = residual(r1)
-        for _ in range(self.max_newton):
-            D_eta = D_lin - s.PhiT[idx] @ tangent(self.model, q1) @ s.Phi[idx] if self.model.nonlinear else D_lin
-            J = eye - D_eta * w1[:, None, :, 0] - D_deta * w1[:, None, :, 1]
-            with np.errstate(all="ignore"):
-                try:
-                    dr = np.linalg.solve(J, R[..., None])[..., 0]
-                except np.linalg.LinAlgError:
-                    break
+        Jinv = self._Jinv[idx]
+        # a sample's last Jacobian is reused while it contracts the residual by 4 per iteration
+        # and refreshed at the current iterate where it does not (`stale`); after max_newton / 2
+        # iterations every unconverged sample refreshes at each iteration (plain Newton)
+        stale = ~self._J_ok[idx]
+        for it in range(self.max_newton + self.max_newton // 2):
+            if stale.any():
+                sub = np.flatnonzero(stale)
+                Jinv[sub] = self._jacobian_inverse(idx[sub], (hub[0][sub], hub[1][sub]), w1[sub], q1[sub])
+            dr = _mv(Jinv, R)
             # backtracking: halve a sample's update until its residual does not grow (a poor
             # predictor in a strongly non-linear step otherwise sends plain Newton astray)
             lam = np.ones(idx.size)
             for _ in range(6):
                 trial = r1 - lam[:, None] * dr
                 R_t, q_t, nR_t, scale_t = residual(trial)
-                worse = ~(nR_t <= nR) & np.isfinite(nR)
+                # (a residual already below the tolerance is not "worse": rounding, not divergence)
+                worse = ~((nR_t <= nR) | (nR_t <= 0.1 * self.rtol * scale_t)) & np.isfinite(nR)
                 if not worse.any():
                     break
                 lam = np.where(worse, 0.5 * lam, lam)
             step = lam[:, None] * dr
-            r1, R, q1, nR, scale = trial, R_t, q_t, nR_t, scale_t
+            r1, R, q1, nR_old, nR, scale = trial, R_t, q_t, nR, nR_t, scale_t
             err = self._norm(w1[..., 0] * step, w1[..., 1] * step, idx)
             ok = np.isfinite(err) & (err <= self.rtol * (scale + self._norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)))
             if ok.all():
                 break
+            slow = (lam < 1.0) | ~(nR <= 0.25 * nR_old)
+            stale = ~ok & (~stale & slow | (it + 1 >= self.max_newton // 2))
+        self._Jinv[idx] = Jinv
+        self._J_ok[idx] = np.isfinite(Jinv).all((-1, -2))
         return r1, ok
 
     def _fail(self, idx, t, diverged=False):

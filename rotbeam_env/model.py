@@ -8,6 +8,7 @@ the batch of samples; n the number of free dofs.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -46,6 +47,23 @@ class BeamModel:
     @property
     def n(self) -> int:
         return self.free.size
+
+    @property
+    def S(self) -> int:
+        """Number of sections: 1, or the batch size when the section varies per sample."""
+        return self.M.shape[0]
+
+    def take(self, idx) -> BeamModel:
+        """The model of the samples idx (a model with S = 1 serves every subset unchanged)."""
+        if self.S == 1:
+            return self
+        idx = np.asarray(idx)
+        k = self.constants
+        return dataclasses.replace(
+            self, M=self.M[idx], K0=self.K0[idx], G=self.G[idx], rhoA=self.rhoA[idx], strain_map=self.strain_map[idx],
+            loads=type(self.loads)(*(a[idx] for a in self.loads)),
+            constants=Constants(k.EA[idx], k.EI[idx], k.EI4[idx], k.GA[idx], k.GI[idx]),
+        )
 
     def index(self, node: int, dof: int) -> int:
         """Free-vector index of a nodal dof (raises if that dof is constrained)."""
@@ -197,9 +215,12 @@ def tangent(model: BeamModel, q: np.ndarray) -> np.ndarray:
     if not model.nonlinear:
         return np.zeros((B, model.n, model.n))
     H = hessian(strains(model, q), model.constants, model.quartic) * model.point_weights  # (B, 4, 4, P)
-    T = model.strain_map.reshape(model.strain_map.shape[0], model.n, 4, -1)  # (S, n, 4, P)
-    if T.shape[0] == 1:
-        HT = np.einsum("bklp,mlp->bkpm", H, T[0])
-        return np.einsum("nkp,bkpm->bnm", T[0], HT)
-    HT = np.einsum("bklp,bmlp->bkpm", H, T)
-    return np.einsum("bnkp,bkpm->bnm", T, HT)
+    S, n = model.strain_map.shape[:2]
+    T = model.strain_map.reshape(S, n, 4, -1)  # (S, n, 4, P)
+    # T H T^T: the 4x4 blocks first, one small matmul per point (Y = T H, (B, P, n, 4)), then
+    # points and components together in one GEMM (einsum over both is three times slower)
+    Tp = np.moveaxis(T, -1, 1)  # (S, P, n, 4)
+    Y = np.matmul(Tp, np.moveaxis(H, -1, 1))  # (B, P, n, 4)
+    Y = np.swapaxes(Y, 1, 2).reshape(B, n, -1)  # (B, n, P*4)
+    Tt = np.swapaxes(Tp, 1, 2).reshape(S, n, -1)  # (S, n, P*4), the same ordering
+    return Y @ np.swapaxes(Tt[0] if S == 1 else Tt, -1, -2)
