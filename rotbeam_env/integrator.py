@@ -81,10 +81,9 @@ class Stepper(DenseOutput):
         self._cache: dict[tuple, Propagator] = {}
         self._dense_cache: dict[tuple, np.ndarray] = {}
         names = list(self.probes)
-        rows = np.array([self.probes[k][0] for k in names], float).reshape(len(names), n)
         self.probe_names = names
         self._vel = np.array([self.probes[k][1] == "vel" for k in names], bool)
-        self._P = np.einsum("pi,bim->bpm", rows, self.system.Phi)  # (B, n_p, n) modal probes
+        self._P = self._modal_probes(self.system.Phi)  # (B, n_p, n) modal probes
         self._q_end = np.zeros((B, n))
         # Re-linearisation of the low modes (those the step resolves, omega h < 4 pi): their
         # stiffness carries the step's mean centrifugal term psi'^2 (g - 1), softening (-1)
@@ -98,16 +97,54 @@ class Stepper(DenseOutput):
         self._low_dense = None
         self.set_law(self.law)
 
+    def _modal_probes(self, Phi: np.ndarray, idx=None) -> np.ndarray:
+        """Probe rows in the modal basis, (B, n_p, n); a probe row is (n,) or per sample (B, n)."""
+        rows = [np.asarray(self.probes[k][0], float) for k in self.probe_names]
+        rows = [r if r.ndim == 1 or idx is None else r[idx] for r in rows]
+        R = np.stack([np.broadcast_to(r, (Phi.shape[0], self.n)) for r in rows], axis=1) if rows else np.zeros((Phi.shape[0], 0, self.n))
+        return np.einsum("bpi,bim->bpm", R, Phi)
+
+    def reset_samples(self, idx, system: ModalSystem, model: BeamModel | None = None) -> None:
+        """Replace samples idx by new plants at rest (`system` of len(idx) samples; `model` their
+        sections when the model varies per sample): the batch of a vector environment's resets."""
+        idx = np.asarray(idx, int)
+        for mine, new in zip(self.system, system):
+            mine[idx] = new
+        if model is not None and self.model.S > 1:
+            for name in ("M", "K0", "G", "rhoA", "strain_map"):
+                getattr(self.model, name)[idx] = getattr(model, name)
+            for mine, new in zip(self.model.loads, model.loads):
+                mine[idx] = new
+            k, k_new = self.model.constants, model.constants
+            for name in ("EA", "EI", "EI4", "GA", "GI"):
+                getattr(k, name)[idx] = getattr(k_new, name)
+        self._P[idx] = self._modal_probes(system.Phi, idx)
+        full = self._stiffening_of(self.model.take(idx), system)[:, : self.k] - 1.0
+        self._g1[idx] = full
+        for a in (self.eta, self.deta, self._shift, self._q_end):
+            a[idx] = 0.0
+        self.failed[idx] = self.diverged[idx] = self.newton[idx] = self._J_ok[idx] = False
+        self.t_fail[idx] = np.inf
+        st = self.stats
+        for name in ("max_slope", "max_rotation", "q_norm2_integral"):
+            getattr(st, name)[idx] = 0.0
+        self._cache.clear()  # propagators hold every sample's rows
+        self._dense_cache.clear()
+        self._low_dense = None
+        self._t_end = self._w_end = None
+
     def _stiffening(self) -> np.ndarray:
+        return self._stiffening_of(self.model, self.system)
+
+    def _stiffening_of(self, model: BeamModel, s: ModalSystem) -> np.ndarray:
         """g (B, n): diag(Phi^T K_nl(q_1) Phi), q_1 = K^-1 f_A the centrifugal deflection per unit psi'^2.
 
         K_nl of the cubic energy is linear in q, so the geometric stiffness at hub speed Omega
         is Omega^2 K_nl(q_1) to first order."""
-        s = self.system
-        if not self.model.nonlinear:
+        if not model.nonlinear:
             return np.zeros_like(s.omega)
         q1 = _mv(s.Phi, s.fA / s.omega**2)
-        return np.einsum("bim,bij,bjm->bm", s.Phi, tangent(self.model, q1), s.Phi)
+        return np.einsum("bim,bij,bjm->bm", s.Phi, tangent(model, q1), s.Phi)
 
     # -- the modal right-hand side ------------------------------------------------------
     def _hub(self, t, side: str, idx=None):

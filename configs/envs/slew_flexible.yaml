@@ -1,0 +1,37 @@
+# rotbeam_env/SlewFlexible-v0: rest-to-rest slewing of a slender composite arm whose first bending
+# frequency is 2.1 Hz, so that vibration suppression is a real problem (README "Environments").
+# 3.5 m long [0/0] AS4/3501 box, 10 x 30 mm mid-line, 1 mm wall, in-plane bending along the 10 mm side.
+# The Eq. 39 law at T0 = 1.5 s leaves a residual tip vibration as large as its manoeuvre peak;
+# psi0 = 0.3 rad keeps the peaks near 1 % of the length (the validated range, physics.md §5).
+name: SlewFlexible-v0
+plant:
+  file: ../paper.yaml
+  set:
+    - beam.length=3.5
+    - beam.hub_radius=0.35
+    - beam.elements=8
+    - section.width=0.01
+    - section.height=0.03
+    - section.wall=0.001
+    - section.layup=[0, 0]
+    - integrator.dt=0.02
+task: {kind: slew, psi0: 0.3, T0: 1.5}
+randomize:
+  hub.k_v: {law: gamma, delta: 0.05}
+  hub.k_theta: {law: gamma, delta: 0.05}
+  beam.clamp_angle: {law: uniform, delta: 0.05}
+  section.material.E1: {law: gamma, delta: 0.05}   # the ply modulus: uncertain plant frequencies
+  task.T0: {law: uniform, delta: 0.1}
+  task.psi0: {law: uniform, delta: 0.1}
+control:
+  dt: 0.02            # control interval [s] (25 per first-mode period)
+  max_accel: 2.5      # [rad/s^2]: covers Eq. 39 (<= 1.3), cycloidal (<= 1.4) and ZVD (<= 2.4)
+  record_dt: 0.01     # tip sampled every 10 ms for the metrics
+settle: 2.0           # [s], four first-mode periods
+observation: measured
+reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0}
+disturbance:
+  noise: {angle_error: 0.002, rate: 0.005, tip_v: 0.02, tip_v_dot: 0.02, root_strain: 0.02}
+  impulse_probability: 0.5
+  impulse: 0.05       # [N s]: up to a few mm of tip vibration
+limits: {valid_deflection: 0.01, max_deflection: 0.1, observation_bound: 100.0}

@@ -1,0 +1,214 @@
+"""B positioning episodes in one batch: reset, step, observation, reward, termination, metrics.
+
+The single environment is this with B = 1 and the vector environment with B = num_envs: the
+physics is written once. Every array is batch first. Randomness comes only from the generator
+passed in (the env's np_random).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import randomize, rewards
+from .env_config import EnvConfig
+from .plant import Plant, fibre_distance
+
+#: Observation entries of the measured mode, in order (product.md "Observation").
+MEASURED = ("angle_error", "rate", "time_left", "tip_v", "tip_v_dot", "root_strain", "target", "T0", "last_action")
+#: Modes whose tip contributions (displacement, velocity) the "full" mode adds.
+FULL_MODES = 4
+#: Reward-independent metrics (product.md "Metrics"), one value per episode.
+METRICS = ("final_angle_error", "final_rate_error", "residual_rms", "residual_peak", "peak_tip_deflection", "peak_root_strain")
+
+
+class Core:
+    """B episodes of the positioning task on the plant of `cfg`."""
+
+    def __init__(self, cfg: EnvConfig, batch: int):
+        self.cfg, self.B = cfg, int(batch)
+        from .simulate import model_from_config
+
+        self.k_auto = model_from_config(cfg.plant).k_auto
+        self.mean = randomize.means(cfg, self.k_auto)
+        self.params = {k: np.full(self.B, v) for k, v in self.mean.items()}
+        self.plant = Plant(cfg, self.B, self.params)
+        self._scales()
+        self.t = np.zeros(self.B)  # time since reset [s]
+        self.target = np.zeros(self.B)  # psi* [rad]
+        self.T0 = np.zeros(self.B)  # manoeuvre end [s]
+        self.last_action = np.zeros(self.B)
+        self.signals = np.zeros((self.B, 3))  # tip_v [m], tip_v_dot [m/s], root_strain [-] at the interval end
+        self.impulse_t = np.full(self.B, np.inf)  # when the tip impulse comes [s]
+        self.impulse_J = np.zeros(self.B)  # its size [N s]
+        self.diverged = np.zeros(self.B, bool)
+        self.started = np.zeros(self.B, bool)
+        self._zero_metrics(np.arange(self.B))
+
+    # -- scales: order-one observations -----------------------------------------------------------
+    def _scales(self) -> None:
+        cfg, p = self.cfg, self.cfg.plant
+        if cfg.task.kind == "eq38":
+            self.psi_s, self.T_s = 4.0 * self.mean["task.A"], 4.0
+        else:
+            self.psi_s, self.T_s = self.mean["task.psi0"], self.mean["task.T0"]
+        self.rate_s = 2.0 * self.psi_s / self.T_s  # peak rate of the triangular (bang-bang) profile
+        L = p.beam.length
+        self.v_s = 0.01 * L  # 1 % of the length: the edge of the validated range
+        self.w1 = float(self.plant.omega1[0])  # nominal first frequency [rad/s]
+        self.vdot_s = self.v_s * self.w1
+        # root strain c theta'(0) of a tip-loaded cantilever deflected by v_s: theta'(0) = 3 v_s / L^2
+        self.eps_s = 3.0 * self.v_s / L**2 * fibre_distance(p)
+        Phi = self.plant.stepper.system.Phi[0]
+        k = min(FULL_MODES, Phi.shape[-1])
+        self.mode_tip = np.abs(Phi[self.plant.model.tip_v, :k])  # nominal tip amplitude per unit eta
+        self.mode_w = self.plant.stepper.system.omega[0, :k]
+
+    @property
+    def obs_size(self) -> int:
+        return len(MEASURED) + (2 * self.mode_tip.size if self.cfg.observation == "full" else 0)
+
+    # -- reset ----------------------------------------------------------------------------------------
+    def reset(self, idx, rngs, params: dict | None = None) -> None:
+        """Episodes idx start from rest with drawn (or the given, validated) parameters.
+
+        `rngs[i]` is episode i's generator (a vector env keeps one per sub-environment, so that
+        its draws equal those of separately seeded single environments)."""
+        idx = np.asarray(idx, int)
+        n = idx.size
+        if n == 0:
+            return
+        if params is not None:
+            p = randomize.check_params(self.cfg, self.k_auto, params, n)
+        else:
+            draws = [randomize.draw(self.cfg, self.k_auto, 1, rngs[i]) for i in idx]
+            p = {k: np.concatenate([d[k] for d in draws]) for k in draws[0]}
+        for k, v in p.items():
+            self.params[k][idx] = v
+        self.plant.reset(idx, p)
+        if self.cfg.task.kind == "eq38":
+            self.target[idx], self.T0[idx] = 4.0 * p["task.A"], 4.0
+        else:
+            self.target[idx], self.T0[idx] = p["task.psi0"], p["task.T0"]
+        self.t[idx] = 0.0
+        self.last_action[idx] = 0.0
+        self.signals[idx] = 0.0
+        self.diverged[idx] = False
+        self.started[idx] = True
+        d = self.cfg.disturbance
+        for i in idx:  # one tip impulse with probability p, at a uniform time of the manoeuvre
+            self.impulse_t[i], self.impulse_J[i] = np.inf, 0.0
+            if d.impulse_probability > 0 and d.impulse > 0 and rngs[i].random() < d.impulse_probability:
+                self.impulse_t[i] = rngs[i].uniform(0.0, self.T0[i])
+                self.impulse_J[i] = rngs[i].uniform(-d.impulse, d.impulse)
+        self._zero_metrics(idx)
+
+    def _zero_metrics(self, idx) -> None:
+        if not hasattr(self, "m"):
+            self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
+        for v in self.m.values():
+            v[idx] = 0.0
+
+    # -- step ------------------------------------------------------------------------------------------
+    def step(self, action: np.ndarray):
+        """Advance every episode one control interval under `action` (B,) in [-1, 1].
+
+        Returns (reward (B,), terminated (B,)); observations come from `observe`."""
+        cfg = self.cfg
+        dt = cfg.control.dt
+        due = (self.impulse_t < self.t + dt) & np.isfinite(self.impulse_t)  # impulse at this interval's start
+        if due.any():
+            i = np.flatnonzero(due)
+            self.plant.impulse(i, self.impulse_J[i])
+            self.impulse_t[i] = np.inf
+        before = self.plant.failed.copy()
+        rec = self.plant.advance(cfg.control.max_accel * action)  # (m, B, 3)
+        t_rec = self.t[None, :] + cfg.control.record_dt * np.arange(1, rec.shape[0] + 1)[:, None]
+        self.t = self.t + dt
+        self.last_action = action.copy()
+        failed = self.plant.failed & ~before
+        end = rec[-1]
+        bad = failed | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > cfg.limits.max_deflection * cfg.plant.beam.length)
+        newly = bad & ~self.diverged
+        self.diverged |= bad
+        self.signals = np.where(self.diverged[:, None], np.nan_to_num(self.signals), end)
+        self._accumulate(rec, t_rec)
+        r = rewards.reward(
+            cfg.reward, dt / self.T_s, tip_v=np.nan_to_num(self.signals[:, 0]) / self.v_s,
+            angle_error=(self.target - self.plant.psi) / self.psi_s, rate_=self.plant.omega / self.rate_s,
+            action=action, after=self.t > self.T0 + 1e-9, diverged=newly,
+        )
+        return r, newly.copy()
+
+    def _accumulate(self, rec: np.ndarray, t_rec: np.ndarray) -> None:
+        """Running metrics from the recorded instants of the interval (m, B)."""
+        v = np.nan_to_num(rec[..., 0])
+        eps = np.nan_to_num(rec[..., 2])
+        during = t_rec <= self.T0[None, :] + 1e-9
+        settling = (t_rec > self.T0[None, :] + 1e-9) & (t_rec <= self.T0[None, :] + self.cfg.settle + 1e-9)
+        m = self.m
+        m["peak_tip"] = np.maximum(m["peak_tip"], np.where(during, np.abs(v), 0.0).max(0))
+        m["peak_strain"] = np.maximum(m["peak_strain"], np.where(during, np.abs(eps), 0.0).max(0))
+        m["res_sq"] += np.where(settling, v**2, 0.0).sum(0)
+        m["res_time"] += settling.sum(0)
+        m["res_peak"] = np.maximum(m["res_peak"], np.where(settling, np.abs(v), 0.0).max(0))
+        m["max_abs"] = np.maximum(m["max_abs"], np.abs(v).max(0))
+
+    # -- outputs ---------------------------------------------------------------------------------------
+    def observe(self, rngs, idx=None) -> np.ndarray:
+        """Observations (B, obs_size) (or of the episodes idx), float32, scaled to order one, with the
+        configured sensor noise drawn from each episode's generator."""
+        idx = np.arange(self.B) if idx is None else np.asarray(idx, int)
+        sig = np.nan_to_num(self.signals)
+        cols = {
+            "angle_error": (self.target - self.plant.psi) / self.psi_s,
+            "rate": self.plant.omega / self.rate_s,
+            "time_left": (self.T0 - self.t) / self.T_s,
+            "tip_v": sig[:, 0] / self.v_s,
+            "tip_v_dot": sig[:, 1] / self.vdot_s,
+            "root_strain": sig[:, 2] / self.eps_s,
+            "target": self.target / self.psi_s,
+            "T0": self.T0 / self.T_s,
+            "last_action": self.last_action,
+        }
+        noise = self.cfg.disturbance.noise
+        for name, std in noise.items():
+            if std > 0:
+                noise_i = np.zeros(self.B)
+                noise_i[idx] = [rngs[i].standard_normal() for i in idx]
+                cols[name] = cols[name] + std * noise_i
+        obs = [cols[k] for k in MEASURED]
+        if self.cfg.observation == "full":
+            st = self.plant.stepper
+            k = self.mode_tip.size
+            obs += list((st.eta[:, :k] * self.mode_tip / self.v_s).T)
+            obs += list((st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)).T)
+        out = np.stack(obs, axis=-1)[idx]
+        out = np.where(np.isfinite(out), out, 0.0)
+        b = self.cfg.limits.observation_bound
+        return np.clip(out, -b, b).astype(np.float32)
+
+    def metrics(self) -> dict[str, np.ndarray]:
+        """The reward-independent metrics of product.md so far, each (B,) [rad, rad/s, m, m, m, -]."""
+        m = self.m
+        return {
+            "final_angle_error": np.abs(self.target - self.plant.psi),
+            "final_rate_error": np.abs(self.plant.omega),
+            "residual_rms": np.sqrt(m["res_sq"] / np.maximum(m["res_time"], 1)),
+            "residual_peak": m["res_peak"].copy(),
+            "peak_tip_deflection": m["peak_tip"].copy(),
+            "peak_root_strain": m["peak_strain"].copy(),
+        }
+
+    def info(self) -> dict[str, np.ndarray]:
+        """Per-episode information, each (B,): parameters, flags, physical signals, running metrics."""
+        L = self.cfg.plant.beam.length
+        out = {k: self.params[k].copy() for k in self.params}
+        out.update(
+            t=self.t.copy(), psi=self.plant.psi.copy(), psi_dot=self.plant.omega.copy(), target=self.target.copy(),
+            T0=self.T0.copy(), tip_v=self.signals[:, 0].copy(), tip_v_dot=self.signals[:, 1].copy(),
+            root_strain=self.signals[:, 2].copy(), diverged=self.diverged.copy(),
+            valid=(self.m["max_abs"] <= self.cfg.limits.valid_deflection * L) & ~self.diverged,
+        )
+        out.update(self.metrics())
+        return out

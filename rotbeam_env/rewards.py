@@ -1,0 +1,42 @@
+"""Reward terms of the positioning task: pure functions of signals scaled to order one, (B,) arrays.
+
+The reward of one control interval of length dt is
+
+    r = -(dt / T_s) [w_vib vibration + w_pos position + w_rate rate + w_eff effort] - w_div diverged
+
+with T_s the nominal manoeuvre time (so that an episode's return does not depend on dt) and the
+weights of RewardConfig. Position and rate count only after the manoeuvre time T0: during the
+manoeuvre the hub is meant to be away from the target.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .env_config import RewardConfig
+
+
+def vibration(tip_v_scaled: np.ndarray) -> np.ndarray:
+    """(tip_v / v_s)^2: tip deflection in the beam frame, v_s = 1 % of the length."""
+    return tip_v_scaled**2
+
+
+def position(angle_error_scaled: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """((psi* - psi) / psi_s)^2 once the manoeuvre time has passed."""
+    return np.where(after, angle_error_scaled**2, 0.0)
+
+
+def rate(rate_scaled: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """(psi' / rate_s)^2 once the manoeuvre time has passed (rest-to-rest)."""
+    return np.where(after, rate_scaled**2, 0.0)
+
+
+def effort(action: np.ndarray) -> np.ndarray:
+    """Normalised hub acceleration squared, action in [-1, 1]."""
+    return action**2
+
+
+def reward(w: RewardConfig, dt_over_T: float, *, tip_v, angle_error, rate_, action, after, diverged) -> np.ndarray:
+    """The weighted sum above; every signal scaled, shape (B,)."""
+    cost = (w.vibration * vibration(tip_v) + w.position * position(angle_error, after)
+            + w.rate * rate(rate_, after) + w.effort * effort(action))
+    return -dt_over_T * cost - w.divergence * diverged.astype(float)
