@@ -110,7 +110,9 @@ class Stepper(DenseOutput):
         idx = np.asarray(idx, int)
         for mine, new in zip(self.system, system):
             mine[idx] = new
-        if model is not None and self.model.S > 1:
+        if model is not None:
+            if self.model.S != self.B:
+                raise ValueError(f"reset_samples: a per-sample model needs a Stepper model with S = B = {self.B} sections")
             for name in ("M", "K0", "G", "rhoA", "strain_map"):
                 getattr(self.model, name)[idx] = getattr(model, name)
             for mine, new in zip(self.model.loads, model.loads):
@@ -349,10 +351,13 @@ class Stepper(DenseOutput):
         # iterations every unconverged sample refreshes at each iteration (plain Newton)
         stale = ~self._J_ok[idx]
         for it in range(self.max_newton + self.max_newton // 2):
+            stale &= ~ok
             if stale.any():
                 sub = np.flatnonzero(stale)
                 Jinv[sub] = self._jacobian_inverse(idx[sub], (hub[0][sub], hub[1][sub]), w1[sub], q1[sub])
-            dr = _mv(Jinv, R)
+            # converged samples stay where they are: a sample's result must not depend on how
+            # many iterations the rest of its batch needs
+            dr = np.where(ok[:, None], 0.0, _mv(Jinv, R))
             # backtracking: halve a sample's update until its residual does not grow (a poor
             # predictor in a strongly non-linear step otherwise sends plain Newton astray)
             lam = np.ones(idx.size)
@@ -367,7 +372,7 @@ class Stepper(DenseOutput):
             step = lam[:, None] * dr
             r1, R, q1, nR_old, nR, scale = trial, R_t, q_t, nR, nR_t, scale_t
             err = self._norm(w1[..., 0] * step, w1[..., 1] * step, idx)
-            ok = np.isfinite(err) & (err <= self.rtol * (scale + self._norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)))
+            ok |= np.isfinite(err) & (err <= self.rtol * (scale + self._norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)))
             if ok.all():
                 break
             slow = (lam < 1.0) | ~(nR <= 0.25 * nR_old)
