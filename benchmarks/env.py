@@ -1,0 +1,131 @@
+"""Benchmark: environment steps per second and real-time factors of every registered env (issue: environments, Speed).
+
+For each id (or --env ID):
+  (a) one environment, gym.make(id), random actions at 0.3 of the range, --steps steps;
+  (b) 64 environments batched, gym.make_vec(id, num_envs=64, vectorization_mode="vector_entry_point"),
+      --steps steps of the batch: aggregate real-time factor over all 64 episodes;
+  (c) 64 single environments (gym.make) stepped one after the other in this process, fewer steps:
+      the ratio (b) / (c) is what batching buys per environment step.
+Episodes that end are reset inside the timed loop (as in training). Real-time factor = simulated
+seconds (config.control.dt per step) / wall seconds. Medians of --repeats. Targets (issue): on
+SlewFlexible-v0 one env >= 50x real time, 64 batched envs >= 1000x real time aggregate. Run:
+    python benchmarks/env.py [--steps 400] [--repeats 3] [--env ID] [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import rotbeam_env  # noqa: F401  (registers the ids)
+from rotbeam_env.registration import ENVS
+
+N_BATCH, SCALE = 64, 0.3
+TARGETS = {"rotbeam_env/SlewFlexible-v0": (50.0, 1000.0)}  # (one env, 64 batched aggregate) real-time factors
+
+
+def median_wall(fn, repeats):
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls)
+
+
+def bench_single(env_id, steps, repeats, rng):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    actions = SCALE * rng.uniform(-1.0, 1.0, (steps, 1)).astype(np.float32)
+    env.step(actions[0])  # warm-up
+
+    def run():
+        for a in actions:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+
+    wall = median_wall(run, repeats)
+    dt = env.unwrapped.config.control.dt
+    env.close()
+    return steps / wall, steps * dt / wall, dt
+
+
+def bench_batched(env_id, steps, repeats, rng):
+    envs = gym.make_vec(env_id, num_envs=N_BATCH, vectorization_mode="vector_entry_point")
+    envs.reset(seed=0)
+    actions = SCALE * rng.uniform(-1.0, 1.0, (steps, N_BATCH, 1)).astype(np.float32)
+    envs.step(actions[0])  # warm-up
+
+    def run():
+        for a in actions:
+            envs.step(a)  # NEXT_STEP autoreset: ended episodes reset inside step
+
+    wall = median_wall(run, repeats)
+    dt = envs.unwrapped.config.control.dt
+    envs.close()
+    return N_BATCH * steps / wall, N_BATCH * steps * dt / wall
+
+
+def bench_loop(env_id, steps, repeats, rng):
+    envs = [gym.make(env_id) for _ in range(N_BATCH)]
+    for i, e in enumerate(envs):
+        e.reset(seed=i)
+    actions = SCALE * rng.uniform(-1.0, 1.0, (steps, N_BATCH, 1)).astype(np.float32)
+    for e, a in zip(envs, actions[0]):
+        e.step(a)  # warm-up
+
+    def run():
+        for row in actions:
+            for e, a in zip(envs, row):
+                _, _, term, trunc, _ = e.step(a)
+                if term or trunc:
+                    e.reset()
+
+    wall = median_wall(run, repeats)
+    dt = envs[0].unwrapped.config.control.dt
+    for e in envs:
+        e.close()
+    return N_BATCH * steps / wall, N_BATCH * steps * dt / wall
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=400, help="steps of (a) and (b); (c) takes a tenth (>= 5)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--env", choices=list(ENVS), default=None, help="one id only (default: every registered id)")
+    ap.add_argument("--quick", action="store_true", help="--steps 60 --repeats 2")
+    args = ap.parse_args()
+    if args.quick:
+        args.steps, args.repeats = 60, 2
+    ids = [args.env] if args.env else list(ENVS)
+    loop_steps = max(5, args.steps // 10)
+    print(f"rotbeam_env env benchmark: actions uniform in +-{SCALE} of the range, "
+          f"(a) {args.steps} steps, (b) {N_BATCH} envs x {args.steps} steps, (c) {N_BATCH} single envs x {loop_steps} steps, "
+          f"medians of {args.repeats}")
+    head = (f"{'env':30s} {'dt[s]':>6s} {'(a) steps/s':>12s} {'(a) RT':>8s} {'(b) steps/s':>12s} {'(b) RT agg':>11s} "
+            f"{'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s}")
+    print(head)
+    print("-" * len(head))
+    rows = []
+    for env_id in ids:
+        rng = np.random.default_rng(0)
+        sa, rta, dt = bench_single(env_id, args.steps, args.repeats, rng)
+        sb, rtb = bench_batched(env_id, args.steps, args.repeats, rng)
+        sc, rtc = bench_loop(env_id, loop_steps, args.repeats, rng)
+        rows.append((env_id, rta, rtb))
+        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f}",
+              flush=True)
+    print()
+    for env_id, rta, rtb in rows:
+        if env_id in TARGETS:
+            ta, tb = TARGETS[env_id]
+            print(f"targets on {env_id}: one env >= {ta:g}x real time: {rta:.1f}x ({'met' if rta >= ta else 'NOT met'}); "
+                  f"{N_BATCH} batched envs >= {tb:g}x aggregate: {rtb:.0f}x ({'met' if rtb >= tb else 'NOT met'})")
+
+
+if __name__ == "__main__":
+    main()
