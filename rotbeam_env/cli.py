@@ -210,6 +210,33 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_evaluate(args) -> int:
+    from .evaluate import evaluate, resolve_env, resolve_policy
+    from .registration import ENVS
+
+    if args.env not in ENVS:
+        raise UsageError(f"--env {args.env!r} is unknown; registered ids: {', '.join(ENVS)}")
+    if args.episodes < 1:
+        raise UsageError(f"--episodes = {args.episodes} is not admissible: must be an integer >= 1")
+    if args.batch < 1:
+        raise UsageError(f"--batch = {args.batch} is not admissible: must be an integer >= 1")
+    if args.seed < 0:
+        raise UsageError(f"--seed = {args.seed} is not admissible: must be an integer >= 0")
+    _, cfg = resolve_env(args.env)
+    label, policy = resolve_policy(args.policy, cfg)  # a bad name or path fails here, before any episode
+    res = evaluate(cfg, policy, args.episodes, args.seed, batch=args.batch, progress=None)
+    res.env, res.policy = args.env, label
+    written = res.save(args.out) if args.out else []
+    if args.json:
+        print(json.dumps(res.to_json()))
+        return 0
+    print(res.table())
+    print(f"{res.episodes} episodes in {res.wall_s:.1f} s (batches of {min(args.batch, args.episodes)})")
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rotbeam", description="Rotating non-linear thin-walled composite beam (Piovan & Sampaio): "
                                 "modal analysis, transient simulation under a hub law, Campbell diagrams. SI units.")
@@ -264,6 +291,17 @@ def parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="re-plot a study results folder from its saved data")
     r.add_argument("dir", help="results folder written by rotbeam study")
     r.set_defaults(func=cmd_report)
+    ev = sub.add_parser("evaluate", help="run a policy for many episodes of an environment: the metrics of product.md with 95 % intervals")
+    ev.add_argument("--env", required=True, metavar="ID", help="registered environment id, e.g. rotbeam_env/SlewFlexible-v0")
+    ev.add_argument("--policy", required=True, metavar="NAME_OR_PATH",
+                    help="rule policy (eq38, eq39, cycloidal, bangbang, zv, zvd) or the path of a saved Stable-Baselines3 model")
+    ev.add_argument("--episodes", type=int, required=True, metavar="N", help="number of episodes (episode i is seeded S + i)")
+    ev.add_argument("--seed", type=int, required=True, metavar="S", help="seed of episode 0")
+    ev.add_argument("--batch", type=int, default=64, metavar="B", help="episodes stepped together (default 64; results do not depend on it)")
+    ev.add_argument("--out", default=None, metavar="DIR", help="write metrics.json, episodes.npz and tip_bands.png into DIR")
+    ev.add_argument("--json", action="store_true",
+                    help="print JSON: per metric mean, ci_low, ci_high (Student t, non-diverged episodes); counts, env, policy, seed")
+    ev.set_defaults(func=cmd_evaluate)
     return p
 
 
