@@ -291,7 +291,7 @@ def parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="re-plot a study results folder from its saved data")
     r.add_argument("dir", help="results folder written by rotbeam study")
     r.set_defaults(func=cmd_report)
-    ev = sub.add_parser("evaluate", help="run a policy for many episodes of an environment: the metrics of product.md with 95 % intervals")
+    ev = sub.add_parser("evaluate", help="run a policy for many episodes of an environment: the metrics of product.md with 95 %% intervals")
     ev.add_argument("--env", required=True, metavar="ID", help="registered environment id, e.g. rotbeam_env/SlewFlexible-v0")
     ev.add_argument("--policy", required=True, metavar="NAME_OR_PATH",
                     help="rule policy (eq38, eq39, cycloidal, bangbang, zv, zvd) or the path of a saved Stable-Baselines3 model")

@@ -148,6 +148,8 @@ def test_rule_policy_by_name(short):
 
 
 def test_cli_help():
+    top = subprocess.run([sys.executable, "-m", "rotbeam_env.cli", "--help"], capture_output=True, text=True, timeout=120)
+    assert top.returncode == 0 and "evaluate" in top.stdout  # the subcommand's help string formats (no bare %)
     res = subprocess.run([sys.executable, "-m", "rotbeam_env.cli", "evaluate", "--help"], capture_output=True, text=True,
                          timeout=120)
     assert res.returncode == 0 and "usage: rotbeam evaluate" in res.stdout
@@ -180,7 +182,7 @@ def test_cli_json(capsys):
 
 def _has_policies() -> bool:
     try:
-        import agents.policies  # noqa: F401
+        import agents.policies  # noqa: F401  (presence check)
     except ImportError:
         return False
     return True
