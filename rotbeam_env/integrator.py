@@ -95,7 +95,9 @@ class Stepper(DenseOutput):
         self._shift = np.zeros((B, self.k))
         self._t_end = self._w_end = None  # psi' at the end of the last step
         self._low_dense = None
+        self._r0 = None
         self.set_law(self.law)
+        self._hub_end = tuple(np.array(v, float) for v in self._hub(self.t, "left"))
 
     def _modal_probes(self, Phi: np.ndarray, idx=None) -> np.ndarray:
         """Probe rows in the modal basis, (B, n_p, n); a probe row is (n,) or per sample (B, n)."""
@@ -127,6 +129,12 @@ class Stepper(DenseOutput):
             a[idx] = 0.0
         self.failed[idx] = self.diverged[idx] = self.newton[idx] = self._J_ok[idx] = False
         self.t_fail[idx] = np.inf
+        # at rest with the hub at rest: rho = 0 (no rotation terms, f_nl(0) = 0), nothing to extrapolate
+        self._r0 = self._r0.copy()
+        self._r_prev = self._r_prev.copy()
+        self._r0[idx] = self._r_prev[idx] = 0.0
+        self._has_prev[idx] = False
+        self._hub_end[0][idx] = self._hub_end[1][idx] = 0.0
         st = self.stats
         for name in ("max_slope", "max_rotation", "q_norm2_integral"):
             getattr(st, name)[idx] = 0.0
@@ -172,13 +180,28 @@ class Stepper(DenseOutput):
         self.stats.evaluations += 1
         return r, q
 
-    def set_law(self, law) -> None:
-        """Switch the hub law at the current time (e.g. a new zero-order-hold interval)."""
+    def set_law(self, law, continuous: bool = False) -> None:
+        """Switch the hub law at the current time (e.g. a new zero-order-hold interval).
+
+        `continuous`: the new law has the same psi' at this instant (only psi'' jumps), as at a
+        zero-order-hold boundary. rho(t+) then follows from the last rho by the jump of its hub
+        terms alone, and the extrapolation of rho carries over (shifted by the jump), so that the
+        next step starts from a second-order predictor instead of a constant one."""
         self.law = law
-        self._r0, self._q_end = self.rho(self._hub(self.t, "right"), self.eta, self.deta)
-        self._r_prev = np.zeros_like(self._r0)
-        self._tau_prev = np.ones(self.B)
-        self._has_prev = np.zeros(self.B, bool)  # a previous step to extrapolate rho from
+        if continuous and self._r0 is not None:
+            w0, a0 = self._hub_end  # the last law's values where the last advance ended
+            w1, a1 = self._hub(self.t, "right")
+            s = self.system
+            dw2, da, dw = (w1**2 - w0**2)[:, None], (a1 - a0)[:, None], (w1 - w0)[:, None]
+            jump = dw2 * (s.fA + self.eta) - da * s.fT + _mv(s.Ghat, 0.5 * da * self.eta + dw * self.deta)
+            jump = np.where(self.failed[:, None], 0.0, jump)
+            self._r0 = self._r0 + jump
+            self._r_prev = self._r_prev + jump
+        else:
+            self._r0, self._q_end = self.rho(self._hub(self.t, "right"), self.eta, self.deta)
+            self._r_prev = np.zeros_like(self._r0)
+            self._tau_prev = np.ones(self.B)
+            self._has_prev = np.zeros(self.B, bool)  # a previous step to extrapolate rho from
         self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
         self._t_end = self._w_end = None
 
@@ -355,9 +378,17 @@ class Stepper(DenseOutput):
             if stale.any():
                 sub = np.flatnonzero(stale)
                 Jinv[sub] = self._jacobian_inverse(idx[sub], (hub[0][sub], hub[1][sub]), w1[sub], q1[sub])
-            # converged samples stay where they are: a sample's result must not depend on how
-            # many iterations the rest of its batch needs
-            dr = np.where(ok[:, None], 0.0, _mv(Jinv, R))
+            dr = _mv(Jinv, R)
+            # converged when the next correction is within the tolerance: it is then applied
+            # without another evaluation. Converged samples stay where they are: a sample's
+            # result must not depend on how many iterations the rest of its batch needs.
+            err = self._norm(w1[..., 0] * dr, w1[..., 1] * dr, idx)
+            small = ~ok & np.isfinite(err) & (err <= self.rtol * (scale + self._norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)))
+            r1 = np.where(small[:, None], r1 - dr, r1)
+            ok |= small
+            if ok.all():
+                break
+            dr = np.where(ok[:, None], 0.0, dr)
             # backtracking: halve a sample's update until its residual does not grow (a poor
             # predictor in a strongly non-linear step otherwise sends plain Newton astray)
             lam = np.ones(idx.size)
@@ -365,17 +396,14 @@ class Stepper(DenseOutput):
                 trial = r1 - lam[:, None] * dr
                 R_t, q_t, nR_t, scale_t = residual(trial)
                 # (a residual already below the tolerance is not "worse": rounding, not divergence)
-                worse = ~((nR_t <= nR) | (nR_t <= 0.1 * self.rtol * scale_t)) & np.isfinite(nR)
+                worse = ~ok & ~((nR_t <= nR) | (nR_t <= 0.1 * self.rtol * scale_t)) & np.isfinite(nR)
                 if not worse.any():
                     break
                 lam = np.where(worse, 0.5 * lam, lam)
-            step = lam[:, None] * dr
-            r1, R, q1, nR_old, nR, scale = trial, R_t, q_t, nR, nR_t, scale_t
-            err = self._norm(w1[..., 0] * step, w1[..., 1] * step, idx)
-            ok |= np.isfinite(err) & (err <= self.rtol * (scale + self._norm(w1[..., 0] * r1, w1[..., 1] * r1, idx)))
-            if ok.all():
-                break
-            slow = (lam < 1.0) | ~(nR <= 0.25 * nR_old)
+            slow = (lam < 1.0) | ~(nR_t <= 0.25 * nR)
+            r1, R, q1, nR, scale = trial, R_t, q_t, nR_t, scale_t
+            # a reused Jacobian that contracts by less than 4 (or needed backtracking) is refreshed;
+            # after max_newton / 2 iterations every unconverged sample refreshes at each iteration
             stale = ~ok & (~stale & slow | (it + 1 >= self.max_newton // 2))
         self._Jinv[idx] = Jinv
         self._J_ok[idx] = np.isfinite(Jinv).all((-1, -2))
@@ -451,4 +479,5 @@ class Stepper(DenseOutput):
             self.stats.steps += 1
             if callback is not None:
                 callback(self)
+        self._hub_end = tuple(np.array(v, float) for v in self._hub(self.t, "left"))
         return out

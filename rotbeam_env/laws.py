@@ -61,6 +61,17 @@ class Law(abc.ABC):
             v.flags.writeable = False
             object.__setattr__(self, p, v)
 
+    @classmethod
+    def trusted(cls, **params) -> Law:
+        """A law from parameters already of shape (B,) and admissible, without validation (the hot
+        path of a controlled plant that builds one `hold` law per control interval)."""
+        obj = object.__new__(cls)
+        for p in cls.param_names:
+            object.__setattr__(obj, p, params[p])
+        for p in cls.options:
+            object.__setattr__(obj, p, params.get(p, getattr(cls, p)))
+        return obj
+
     def _bad(self, p: str, value, label: str) -> str:
         rule = _RULES[self.rules[self.param_names.index(p)]][1]
         return f"law {self.name}: {label} = {value!r} is not admissible: must be {rule}"

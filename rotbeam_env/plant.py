@@ -101,7 +101,8 @@ class Plant:
 
     @staticmethod
     def _hold(psi, omega, accel):
-        return ConstantAcceleration(psi0=psi, omega0=omega, accel=accel, t0=np.zeros_like(psi))
+        # parameters are finite (B,) arrays by construction: skip the law's validation (hot path)
+        return ConstantAcceleration.trusted(psi0=psi, omega0=omega, accel=accel, t0=np.zeros_like(psi))
 
     def reset(self, idx, params: dict[str, np.ndarray]) -> None:
         """Samples idx start again at rest with the plants of `params` (each (len(idx),))."""
@@ -124,7 +125,8 @@ class Plant:
         st = self.stepper
         st.t = 0.0
         self.accel = np.asarray(accel, float).copy()
-        st.set_law(self._hold(np.zeros(self.B), self.omega, self.accel))
+        # psi' is continuous across the interval boundary, only psi'' jumps
+        st.set_law(self._hold(np.zeros(self.B), self.omega.copy(), self.accel), continuous=True)
         out = st.advance(self.cfg.control.dt, self._offsets)
         dt = self.cfg.control.dt
         self.psi = self.psi + self.omega * dt + 0.5 * self.accel * dt**2
