@@ -163,7 +163,7 @@ class RotbeamEnv(gym.Env):
     def _frame_state(self) -> dict:
         c = self.core
         return {"t": float(c.t[0]), "psi": float(c.plant.psi[0]), "target": float(c.target[0]),
-                "q": c.plant.q()[0].copy(), "T0": float(c.T0[0])}
+                "q": c.plant.q()[0].copy(), "T0": float(c.T0[0]), "alpha": float(c.params["beam.clamp_angle"][0])}
 
     def render(self):
         if self.render_mode is None:
@@ -183,10 +183,12 @@ class RotbeamEnv(gym.Env):
         """Write the current episode (since reset) as an animation (.gif, or .mp4 with ffmpeg)."""
         from .render import Renderer
 
-        r = self._renderer or Renderer(self.config, self.core.plant.model)
-        return r.save(self._trace, path, fps=fps or self.metadata["render_fps"])
+        if self._renderer is None:
+            self._renderer = Renderer(self.config, self.core.plant.model)
+        return self._renderer.save(self._trace, path, fps=fps or self.metadata["render_fps"])
 
     def close(self):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        super().close()

@@ -186,7 +186,7 @@ class EnvConfig:
         keys = [d.key for d in self.randomize]
         for d in self.randomize:
             self.mean(d.key)  # raises on unknown keys
-            if d.key in TASK_KEYS and d.key != "task.A" and self.task.kind == "eq38" and d.key != "task.A":
+            if d.key in TASK_KEYS and d.key != "task.A" and self.task.kind == "eq38":
                 raise ConfigError(f"randomize.{d.key}: the eq38 task has only task.A")
             if d.key == "task.A" and self.task.kind != "eq38":
                 raise ConfigError("randomize.task.A: only the eq38 task has an acceleration amplitude")

@@ -33,8 +33,10 @@ class RotbeamVectorEnv(VectorEnv):
                  render_mode: str | None = None, preset: str = "slew_flexible"):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} is not admissible: must be an integer >= 1")
-        try:
-            mode = AutoresetMode(autoreset_mode)
+        try:  # the enum, its value ("NextStep") or the snake-case name ("next_step")
+            names = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+            mode = names.get(str(autoreset_mode).lower(), None) if isinstance(autoreset_mode, str) else None
+            mode = mode or AutoresetMode(autoreset_mode)
         except ValueError:
             raise ValueError(f"autoreset_mode = {autoreset_mode!r} is not admissible: must be one of "
                              f"{[m.value for m in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)]}") from None
@@ -57,6 +59,7 @@ class RotbeamVectorEnv(VectorEnv):
         self.steps = np.zeros(self.num_envs, int)
         self._needs_reset = np.zeros(self.num_envs, bool)
         self._rngs = None
+        self._renderer = None
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         """Reset every sub-environment (or those of options["reset_mask"]); options["params"] sets exact values.
@@ -74,7 +77,14 @@ class RotbeamVectorEnv(VectorEnv):
                 seeds = list(seed)
                 if len(seeds) != self.num_envs:
                     raise ValueError(f"seed has {len(seeds)} entries: expected num_envs = {self.num_envs}")
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            mask0 = np.asarray(options.get("reset_mask", np.ones(self.num_envs, bool)), bool).reshape(-1)
+            if self._rngs is None or mask0.size != self.num_envs:
+                mask0 = np.ones(self.num_envs, bool)
+            rngs = list(self._rngs or [None] * self.num_envs)
+            for i in range(self.num_envs):  # a partial reset re-seeds only the sub-environments it resets
+                if mask0[i]:
+                    rngs[i] = seeding.np_random(seeds[i])[0]
+            self._rngs = rngs
         mask = np.asarray(options.get("reset_mask", np.ones(self.num_envs, bool)), bool)
         if mask.shape != (self.num_envs,):
             raise ValueError(f"options['reset_mask'] has shape {mask.shape}: expected ({self.num_envs},)")
@@ -140,12 +150,18 @@ class RotbeamVectorEnv(VectorEnv):
             return None
         from .render import Renderer
 
-        if not hasattr(self, "_renderer"):
+        if self._renderer is None:
             self._renderer = Renderer(self.config, self.core.plant.model)
         c = self.core
         frames = []
         for j in range(self.num_envs):
             state = {"t": float(c.t[j]), "psi": float(c.plant.psi[j]), "target": float(c.target[j]),
-                     "q": c.plant.q()[j].copy(), "T0": float(c.T0[j])}
+                     "q": c.plant.q()[j].copy(), "T0": float(c.T0[j]), "alpha": float(c.params["beam.clamp_angle"][j])}
             frames.append(self._renderer.frame([state]))
         return tuple(frames)
+
+    def close(self, **kwargs):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close(**kwargs)

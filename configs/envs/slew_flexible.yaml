@@ -25,7 +25,7 @@ randomize:
   task.psi0: {law: uniform, delta: 0.1}
 control:
   dt: 0.02            # control interval [s] (25 per first-mode period)
-  max_accel: 2.5      # [rad/s^2]: covers Eq. 39 (<= 1.3), cycloidal (<= 1.4) and ZVD (<= 2.4)
+  max_accel: 2.5      # [rad/s^2]: covers Eq. 39 (<= 1.3), cycloidal (<= 1.4) and ZVD (<= 1.8) over the task range
   record_dt: 0.01     # tip sampled every 10 ms for the metrics
 settle: 2.0           # [s], four first-mode periods
 observation: measured
@@ -33,5 +33,5 @@ reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100
 disturbance:
   noise: {angle_error: 0.002, rate: 0.005, tip_v: 0.02, tip_v_dot: 0.02, root_strain: 0.02}
   impulse_probability: 0.5
-  impulse: 0.05       # [N s]: up to a few mm of tip vibration
+  impulse: 0.005      # [N s]: up to 4 mm of tip vibration (0.1 % of L; the manoeuvre peaks near 30 mm)
 limits: {valid_deflection: 0.01, max_deflection: 0.1, observation_bound: 100.0}
