@@ -38,8 +38,8 @@ from rotbeam_env.laws import Law, make_law
 
 from .shaping import UNSHAPED, make_shaper, nominal_first_mode, shaped_bangbang
 
-#: Policy names accepted by make_policy.
-POLICIES = ("eq38", "eq39", "cycloidal", "bangbang", "zv", "zvd")
+#: Policy names accepted by make_policy (lqr: the feedback baseline of agents/lqr.py).
+POLICIES = ("eq38", "eq39", "cycloidal", "bangbang", "zv", "zvd", "lqr")
 
 _TIME_LEFT, _TARGET, _T0 = MEASURED.index("time_left"), MEASURED.index("target"), MEASURED.index("T0")
 
@@ -189,16 +189,20 @@ class ZVDPolicy(ShapedPolicy):
 
 
 _CLASSES = {c.name: c for c in (Eq38Policy, Eq39Policy, CycloidalPolicy, BangBangPolicy, ZVPolicy, ZVDPolicy)}
-assert tuple(_CLASSES) == POLICIES
+assert tuple(_CLASSES) == POLICIES[:-1]
 
 
 def make_policy(name: str, config) -> RulePolicy:
     """The policy `name` (one of POLICIES) for an environment: `config` an EnvConfig, an env (its
     `unwrapped.config`), or a configs/envs name or YAML path."""
-    if name not in _CLASSES:
+    if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}: valid policies are {', '.join(POLICIES)}")
     if hasattr(config, "unwrapped") and isinstance(getattr(config.unwrapped, "config", None), EnvConfig):
         config = config.unwrapped.config
     elif isinstance(config, (str, Path)):
         config = load_env_config(config)
+    if name == "lqr":
+        from .lqr import make_lqr
+
+        return make_lqr(config)
     return _CLASSES[name](config)

@@ -237,6 +237,27 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+def cmd_train(args) -> int:
+    try:  # the RL stack is an optional extra, imported only here and only inside agents/
+        from agents.train import TrainingError, load_hyperparams, train
+    except ImportError as err:
+        raise UsageError(f"training needs the RL extra: pip install 'rotbeam-env[rl]' (torch first: pip install torch) ({err})") from None
+    from .registration import ENVS
+
+    if args.env not in ENVS:
+        raise UsageError(f"--env {args.env!r} is unknown; registered ids: {', '.join(ENVS)}")
+    try:
+        load_hyperparams(args.algo, args.env, args.config)  # validate before building anything
+        out = args.out or f"runs/{args.env.split('/')[-1]}_{args.algo}_s{args.seed}"
+        summary = train(args.algo, args.env, timesteps=args.timesteps, seed=args.seed, out=out, config=args.config,
+                        progress=sys.stderr.isatty() if args.progress is None else args.progress,
+                        resume=not args.restart, n_envs=args.n_envs, eval_episodes=args.eval_episodes)
+    except TrainingError as err:
+        raise UsageError(str(err)) from None
+    print(json.dumps({"out": str(out), **summary}))
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rotbeam", description="Rotating non-linear thin-walled composite beam (Piovan & Sampaio): "
                                 "modal analysis, transient simulation under a hub law, Campbell diagrams. SI units.")
@@ -302,6 +323,22 @@ def parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true",
                     help="print JSON: per metric mean, ci_low, ci_high (Student t, non-diverged episodes); counts, env, policy, seed")
     ev.set_defaults(func=cmd_evaluate)
+
+    tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (PPO or SAC) on an environment (needs the rl extra)",
+                        description="Train on the natively vectorised env; hyperparameters from configs/agents/ALGO.yml "
+                        "(rl-zoo3 layout). Writes OUT/model.zip, vecnormalize.pkl, run.yaml, checkpoints/, tb/ "
+                        "(tensorboard), eval/; an interrupted run resumes from its last checkpoint.")
+    tr.add_argument("--algo", required=True, help="ppo or sac")
+    tr.add_argument("--env", required=True, help="registered env id, e.g. rotbeam_env/SlewFlexible-v0")
+    tr.add_argument("--config", default=None, help="hyperparameter YAML in the rl-zoo3 layout (default configs/agents/ALGO.yml)")
+    tr.add_argument("--timesteps", type=int, default=None, help="total environment steps (default: n_timesteps of the config)")
+    tr.add_argument("--seed", type=int, default=0, help="training seed (held-out evaluation seeds start at 1000000)")
+    tr.add_argument("--out", default=None, help="run folder (default runs/ENV_ALGO_sSEED)")
+    tr.add_argument("--n-envs", type=int, default=None, help="parallel environments (default: n_envs of the config)")
+    tr.add_argument("--eval-episodes", type=int, default=32, help="held-out episodes per evaluation")
+    tr.add_argument("--restart", action="store_true", help="ignore checkpoints in OUT and start again")
+    tr.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar (default: on a terminal)")
+    tr.set_defaults(func=cmd_train)
     return p
 
 

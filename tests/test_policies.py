@@ -175,14 +175,14 @@ def test_predict_single_and_batch():
     for name in POLICIES[1:]:
         p = make_policy(name, env)
         a, state = p.predict(obs, state=None, episode_start=np.array([True]), deterministic=True)
-        assert a.shape == (1,) and a.dtype == np.float32 and state is None
+        assert a.shape == (1,) and a.dtype == np.float32 and (state is None or name == "lqr")  # lqr: its filter
         b, _ = p.predict(batch)
         assert b.shape == (2, 1) and b.dtype == np.float32 and np.all(np.abs(b) <= 1)
         assert b[0, 0] == a[0]
     # after the manoeuvre every rule policy holds the hub still
     late = obs.copy()
     late[2] = -0.5
-    assert all(make_policy(n, env).predict(late)[0][0] == 0.0 for n in POLICIES[1:])
+    assert all(make_policy(n, env).predict(late)[0][0] == 0.0 for n in POLICIES[1:] if n != "lqr")  # lqr: feedback
 
 
 # -- (5) bad input -----------------------------------------------------------------------------------

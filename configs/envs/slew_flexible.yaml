@@ -31,7 +31,7 @@ settle: 2.0           # [s], four first-mode periods
 observation: measured
 reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0}
 disturbance:
-  noise: {angle_error: 0.002, rate: 0.005, tip_v: 0.02, tip_v_dot: 0.02, root_strain: 0.02}
+  noise: {angle_error: 0.0001, rate: 0.0002, tip_v: 0.02, tip_v_dot: 0.02, root_strain: 0.02}  # hub encoder (30 urad, 0.1 mrad/s) vs strain gauges
   impulse_probability: 0.5
   impulse: 0.005      # [N s]: up to 4 mm of tip vibration (0.1 % of L; the manoeuvre peaks near 30 mm)
 limits: {valid_deflection: 0.01, max_deflection: 0.1, observation_bound: 100.0}

@@ -1,0 +1,228 @@
+"""Training of Stable-Baselines3 agents (PPO, SAC) on the natively vectorised environments.
+
+Hyperparameters come from configs/agents/ALGO.yml in the rl-zoo3 layout (one mapping per env
+id), so that `python -m rl_zoo3.train --algo ppo --env ID --gym-packages rotbeam_env --conf-file
+configs/agents/ppo.yml` runs the same settings through rl-zoo3. Here the env is the native
+vector env through the SB3 adapter (one batched integrator call per step), observations are
+normalised by VecNormalize (statistics saved with the model and frozen at evaluation), an
+EvalCallback scores held-out seeds, tensorboard logs and checkpoints go to the run folder, and
+a run resumes from its last checkpoint.
+
+Run folder layout (OUT): model.zip (best on the held-out seeds), vecnormalize.pkl, run.yaml (the
+exact algo, env id, env config, hyperparameters, seed, residual base), checkpoints/, tb/, eval/.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from rotbeam_env.atomic import atomic_write
+from rotbeam_env.env_config import load_env_config
+from rotbeam_env.registration import ENVS
+
+ALGOS = ("ppo", "sac")
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "agents"
+#: Keys of the rl-zoo3 layout that are not algorithm constructor arguments.
+ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs", "policy_kwargs",
+            "frame_stack", "callback", "vec_env_wrapper")
+OWN_KEYS = ()
+RESIDUAL_WRAPPER = "agents.residual.ResidualAction"
+EVAL_SEED = 1_000_000  # held-out seeds start here (training seeds are small integers)
+
+
+class TrainingError(ValueError):
+    """Bad training input: unknown algorithm, env id or hyperparameter."""
+
+
+def _algo_class(algo: str):
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The hyperparameters of `env_id` in configs/agents/ALGO.yml (or `path`), validated against the algorithm."""
+    if algo not in ALGOS:
+        raise TrainingError(f"--algo {algo!r} is unknown: choose one of {', '.join(ALGOS)}")
+    if env_id not in ENVS:
+        raise TrainingError(f"--env {env_id!r} is unknown; registered ids: {', '.join(ENVS)}")
+    p = Path(path) if path is not None else CONFIG_DIR / f"{algo}.yml"
+    try:
+        data = yaml.load(p.read_text(encoding="utf-8"), Loader=yaml.UnsafeLoader)  # rl-zoo3 files use !!float tags
+    except FileNotFoundError:
+        raise TrainingError(f"hyperparameter file {str(p)!r} not found") from None
+    if not isinstance(data, dict) or env_id not in data:
+        raise TrainingError(f"{p}: no hyperparameters for {env_id!r} (keys: {list(data or {})})")
+    hp = dict(data[env_id])
+    import inspect
+
+    allowed = set(inspect.signature(_algo_class(algo).__init__).parameters) - {"self", "env", "policy"}
+    for k in hp:
+        if k not in allowed and k not in ZOO_KEYS + OWN_KEYS:
+            raise TrainingError(f"{p}: {env_id}: unknown hyperparameter {k!r} for {algo.upper()}; "
+                                f"valid: {', '.join(sorted(allowed | set(ZOO_KEYS) | set(OWN_KEYS)))}")
+    return hp
+
+
+def _parse(value):
+    """rl-zoo3 writes some values as Python expressions in strings (normalize, policy_kwargs, schedules)."""
+    if isinstance(value, str) and value.startswith(("dict(", "{")):
+        return eval(value, {"dict": dict, "nn": __import__("torch").nn})  # noqa: S307  (rl-zoo3 convention)
+    return value
+
+
+def _schedule(value):
+    if isinstance(value, str) and value.startswith("lin_"):
+        start = float(value[4:])
+        return lambda progress: progress * start
+    return value
+
+
+def env_config_of(env_id: str, hp: dict):
+    """The EnvConfig the agent trains on: the registered preset with the hyperparameter file's env_kwargs."""
+    overrides = (hp.get("env_kwargs") or {}).get("config") or {}
+    return load_env_config(ENVS[env_id], overrides)
+
+
+def residual_spec(hp: dict) -> dict | None:
+    """{base, scale} of the rl-zoo3 env_wrapper agents.residual.ResidualAction, or None."""
+    wrappers = hp.get("env_wrapper") or []
+    wrappers = wrappers if isinstance(wrappers, list) else [wrappers]
+    for w in wrappers:
+        name, kw = (w, {}) if isinstance(w, str) else next(iter(w.items()))
+        if name == RESIDUAL_WRAPPER:
+            return {"base": (kw or {}).get("base", "zv"), "scale": float((kw or {}).get("scale", 0.2))}
+        raise TrainingError(f"env_wrapper {name!r} is not supported here: only {RESIDUAL_WRAPPER}")
+    return None
+
+
+def make_env(env_id: str, hp: dict, n_envs: int, seed: int):
+    """Adapter (native vector env) -> residual wrapper (if any) -> VecMonitor."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from .residual import residual_vec_env
+    from .sb3 import make_sb3_env
+
+    cfg = env_config_of(env_id, hp)
+    venv = make_sb3_env(env_id, n_envs, seed, config=cfg)
+    res = residual_spec(hp)
+    if res:
+        venv = residual_vec_env(venv, res.get("base", "zv"), float(res.get("scale", 0.2)), cfg)
+    return VecMonitor(venv), cfg
+
+
+def _last_checkpoint(out: Path) -> Path | None:
+    ck = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"), key=lambda p: int(re.findall(r"_(\d+)_steps", p.name)[0]))
+    return ck[-1] if ck else None
+
+
+def train(algo: str, env_id: str, *, timesteps: int | None = None, seed: int = 0, out: str | Path = "runs/agent",
+          config: str | Path | None = None, eval_episodes: int = 32, eval_freq: int | None = None,
+          progress: bool = True, resume: bool = True, n_envs: int | None = None, verbose: int = 0) -> dict:
+    """Train `algo` on `env_id`; returns a summary dict (also written to OUT/train.json)."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    hp = load_hyperparams(algo, env_id, config)
+    if timesteps is not None and (not isinstance(timesteps, int) or timesteps < 1):
+        raise TrainingError(f"--timesteps = {timesteps!r} is not admissible: must be an integer >= 1")
+    if not isinstance(seed, int) or seed < 0:
+        raise TrainingError(f"--seed = {seed!r} is not admissible: must be an integer >= 0")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    total = int(timesteps if timesteps is not None else float(hp.get("n_timesteps", 1e5)))
+    n = int(n_envs or hp.get("n_envs", 8))
+    norm = _parse(hp.get("normalize", {"norm_obs": True, "norm_reward": False}))
+    norm = {"norm_obs": True, "norm_reward": False} if norm is True else (norm or {})
+    kwargs = {k: _schedule(_parse(v)) for k, v in hp.items() if k not in ZOO_KEYS + OWN_KEYS}
+    if "policy_kwargs" in hp:
+        kwargs["policy_kwargs"] = _parse(hp["policy_kwargs"])
+    venv, cfg = make_env(env_id, hp, n, seed)
+    eval_env, _ = make_env(env_id, hp, min(eval_episodes, 32), EVAL_SEED)
+
+    run = {"algo": algo, "env": env_id, "seed": seed, "timesteps": total, "n_envs": n, "hyperparams": hp,
+           "env_config": cfg.to_dict(), "residual": residual_spec(hp), "normalize": norm,
+           "eval_seed": EVAL_SEED, "versions": _versions()}
+    _write(out / "run.yaml", yaml.safe_dump(json.loads(json.dumps(run, default=str)), sort_keys=False).encode())
+
+    Algo = _algo_class(algo)
+    last = _last_checkpoint(out) if resume else None
+    if last is not None:
+        steps = re.findall(r"_(\d+)_steps", last.name)[0]
+        venv = VecNormalize.load(str(out / "checkpoints" / f"rl_model_vecnormalize_{steps}_steps.pkl"), venv)
+        model = Algo.load(str(last), env=venv, tensorboard_log=str(out / "tb"))
+        done = model.num_timesteps
+    else:
+        venv = VecNormalize(venv, gamma=float(hp.get("gamma", 0.99)), **norm)
+        model = Algo(hp.get("policy", "MlpPolicy"), venv, seed=seed, tensorboard_log=str(out / "tb"), verbose=verbose, **kwargs)
+        done = 0
+    eval_env = VecNormalize(eval_env, training=False, norm_reward=False, norm_obs=norm.get("norm_obs", True))
+    freq = int(eval_freq or max(total // (10 * n), 1))
+    callbacks = CallbackList([
+        CheckpointCallback(save_freq=freq, save_path=str(out / "checkpoints"), save_vecnormalize=True),
+        _SyncNorm(EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=freq, best_model_save_path=str(out / "best"),
+                               log_path=str(out / "eval"), deterministic=True), venv),
+    ])
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=max(total - done, 0), callback=callbacks, progress_bar=progress,
+                reset_num_timesteps=last is None, tb_log_name=algo)
+    wall = time.perf_counter() - t0
+    # the final model and its (then frozen) normalisation; the best one on the held-out seeds too
+    model.save(str(out / "final_model"))
+    venv.save(str(out / "vecnormalize_final.pkl"))
+    best = out / "best" / "best_model.zip"
+    chosen = best if best.exists() else out / "final_model.zip"
+    stats = out / "best" / "vecnormalize.pkl" if best.exists() and (out / "best" / "vecnormalize.pkl").exists() else out / "vecnormalize_final.pkl"
+    _write(out / "model.zip", chosen.read_bytes())
+    _write(out / "vecnormalize.pkl", stats.read_bytes())
+    summary = {"wall_s": wall, "timesteps": int(model.num_timesteps), "resumed_from": str(last) if last else None,
+               "model": "best on held-out seeds" if best.exists() else "final"}
+    _write(out / "train.json", json.dumps(summary, indent=2).encode())
+    venv.close()
+    eval_env.close()
+    return summary
+
+
+def _write(path: Path, data: bytes) -> None:
+    atomic_write(path, lambda f: f.write(data))
+
+
+class _SyncNorm:
+    """Wraps an EvalCallback so that the eval env uses the training env's current normalisation,
+    and saves those statistics beside the best model (so best_model.zip and its statistics match)."""
+
+    def __new__(cls, cb, train_env):
+        from stable_baselines3.common.callbacks import EventCallback
+        from stable_baselines3.common.vec_env import sync_envs_normalization
+
+        class Synced(type(cb)):
+            def _on_step(self) -> bool:
+                if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                    sync_envs_normalization(train_env, self.eval_env)
+                best_before = self.best_mean_reward
+                ok = super()._on_step()
+                if self.best_mean_reward > best_before and self.best_model_save_path:
+                    train_env.save(str(Path(self.best_model_save_path) / "vecnormalize.pkl"))
+                return ok
+
+        cb.__class__ = Synced
+        assert isinstance(cb, EventCallback)
+        return cb
+
+
+def _versions() -> dict:
+    import platform
+
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    return {"python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__,
+            "stable_baselines3": stable_baselines3.__version__, "gymnasium": gymnasium.__version__}

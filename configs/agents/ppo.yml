@@ -1,0 +1,54 @@
+# PPO hyperparameters in the rl-zoo3 layout (one mapping per env id): used by `rotbeam train --algo ppo`
+# and by `python -m rl_zoo3.train --algo ppo --env ID --gym-packages rotbeam_env --conf-file configs/agents/ppo.yml`.
+# The agent learns a correction added to the LQR baseline's action (agents/residual.py, agents/lqr.py);
+# the env's reward weights are raised on positioning so that the target is met to 1e-3 rad (README, "Agents").
+rotbeam_env/SlewFlexible-v0:
+  n_envs: 32
+  n_timesteps: !!float 6e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: lqr
+        scale: 0.1
+  env_kwargs:
+    config:
+      reward: {vibration: 1.0, position: 300.0, rate: 300.0, effort: 0.001, divergence: 100.0}
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+rotbeam_env/Slew-v0:
+  n_envs: 16
+  n_timesteps: !!float 2e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: zv
+        scale: 0.2
+  n_steps: 256
+  batch_size: 512
+  gamma: 0.99
+  learning_rate: !!float 3e-4
+  policy_kwargs: "dict(log_std_init=-1.5)"
+rotbeam_env/Eq38-v0:
+  n_envs: 16
+  n_timesteps: !!float 2e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: eq38
+        scale: 0.2
+  n_steps: 256
+  batch_size: 512
+  gamma: 0.99
+  learning_rate: !!float 3e-4
+  policy_kwargs: "dict(log_std_init=-1.5)"

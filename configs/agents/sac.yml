@@ -1,0 +1,46 @@
+# SAC hyperparameters in the rl-zoo3 layout (see ppo.yml).
+rotbeam_env/SlewFlexible-v0:
+  n_envs: 8
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: zv
+        scale: 0.2
+  env_kwargs:
+    config:
+      reward: {vibration: 1.0, position: 1000.0, rate: 100.0, effort: 0.001, divergence: 100.0}
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 8
+  gradient_steps: 8
+  policy_kwargs: "dict(log_std_init=-2, net_arch=[64, 64])"
+rotbeam_env/Slew-v0:
+  n_envs: 8
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: zv
+        scale: 0.2
+  learning_starts: 2000
+  train_freq: 8
+  gradient_steps: 8
+rotbeam_env/Eq38-v0:
+  n_envs: 8
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: eq38
+        scale: 0.2
+  learning_starts: 2000
+  train_freq: 8
+  gradient_steps: 8
