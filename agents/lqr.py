@@ -206,18 +206,24 @@ class LQRPolicy(RulePolicy):
     scales of the LQR weights `s_psi` [rad], `s_rate` [rad/s], `s_v` [m of tip motion], `s_u`
     [rad/s^2]; the estimator's `noise_floor` (fraction of each signal's scale), `process_modal`
     (std of the modal velocity increment per step [modal units / s]) and `process_hub` (std of the
-    hub rate increment per step [rad/s]).
+    hub rate increment per step [rad/s]); `fade` = (a, b) [s]: the gains on the modal states fall
+    linearly to 0 between T0 + a and T0 + b (None: never). Why: the tip signals carry 2 % sensor
+    noise (0.7 mm on SlewFlexible, twice the residual vibration that is left), so a vibration loop
+    that stays on keeps the hub jittering and the episode ends 1-5 mrad/s off rest (measured: 16
+    of 64 held-out episodes reached the 1e-3 rad, 1e-3 rad/s target; with the fade from T0 + 1 s
+    to T0 + 1.5 s and s_psi 5e-4 rad, 64 of 64, at a residual RMS of 0.36 mm instead of 0.32 mm).
     """
 
     name = "lqr"
 
-    def __init__(self, config: EnvConfig, n_modes: int = 2, s_psi: float = 1e-3, s_rate: float = 1e-2,
+    def __init__(self, config: EnvConfig, n_modes: int = 2, s_psi: float = 5e-4, s_rate: float = 1e-2,
                  s_v: float = 1e-4, s_u: float = 1.0, noise_floor: float = 2e-3, process_modal: float = 2e-3,
-                 process_hub: float = 1e-4):
+                 process_hub: float = 1e-4, fade: tuple[float, float] | None = (1.0, 1.5)):
         super().__init__(config)
         self.model = rm = reduced_model(config, n_modes)
         self.Q, self.R = lqr_weights(rm, s_psi, s_rate, s_v, s_u)
         self.K, self.P = dlqr(rm.A, rm.B, self.Q, self.R)
+        self.fade = None if fade is None else (float(fade[0]), float(fade[1]))
         # the observation's scales (rotbeam_env.core.Core._scales)
         from rotbeam_env.plant import fibre_distance
 
@@ -290,7 +296,12 @@ class LQRPolicy(RulePolicy):
         _, rate1, _ = law.evaluate(t + self.dt)
         u_ff = (rate1 - rate0) / self.dt
         x = z_new - self.reference_state(law, t)
-        u = u_ff - x @ self.K[0]
+        K = np.broadcast_to(self.K[0], (x.shape[0], self.K.shape[1])).copy()
+        if self.fade is not None:  # vibration feedback fades out over [T0 + a, T0 + b]: the hub loop alone ends the episode
+            a, b = self.fade
+            f = np.clip((T0 + b - t) / (b - a), 0.0, 1.0)
+            K[:, 2:] *= f[:, None]
+        u = u_ff - np.einsum("bi,bi->b", x, K)
         actions = np.clip(u / self.max_accel, -1.0, 1.0).astype(np.float32)[:, None]
         if single:
             return actions[0], z_new[0]

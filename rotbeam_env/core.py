@@ -137,6 +137,7 @@ class Core:
             cfg.reward, dt / self.T_s, tip_v=np.nan_to_num(self.signals[:, 0]) / self.v_s,
             angle_error=(self.target - self.plant.psi) / self.psi_s, rate_=self.plant.omega / self.rate_s,
             action=action, after=self.t > self.T0 + 1e-9, diverged=newly,
+            last=self.t >= cfg.max_episode_steps * dt - 1e-9,
         )
         return r, newly.copy()
 

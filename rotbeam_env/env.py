@@ -78,8 +78,8 @@ class RotbeamEnv(gym.Env):
     ## Rewards
 
     Per control interval, with every signal scaled as above (`rotbeam_env.rewards`):
-    `r = -(dt / T_s) [w_vib v^2 + w_pos e^2 [t > T0] + w_rate psi'^2 [t > T0] + w_eff a^2] - w_div [diverged]`.
-    Weights in `reward` of the env config.
+    `r = -(dt / T_s) [w_vib v^2 + w_pos e^2 [t > T0] + w_rate psi'^2 [t > T0] + w_eff a^2] - w_div [diverged]
+    - w_final (e^2 + psi'^2) [last interval]`. Weights in `reward` of the env config.
 
     ## Starting State
 

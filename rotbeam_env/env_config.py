@@ -123,6 +123,7 @@ class RewardConfig:
     rate: float = 1.0  # (hub rate / rate scale)^2, after T0
     effort: float = 0.01  # action^2
     divergence: float = 100.0  # once, when the episode is terminated by divergence
+    final: float = 0.0  # (angle error^2 + rate^2), scaled, once at the episode's last interval
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -3,6 +3,7 @@
 The reward of one control interval of length dt is
 
     r = -(dt / T_s) [w_vib vibration + w_pos position + w_rate rate + w_eff effort] - w_div diverged
+        - w_final (position + rate) [last interval of the episode]
 
 with T_s the nominal manoeuvre time (so that an episode's return does not depend on dt) and the
 weights of RewardConfig. Position and rate count only after the manoeuvre time T0: during the
@@ -35,8 +36,12 @@ def effort(action: np.ndarray) -> np.ndarray:
     return action**2
 
 
-def reward(w: RewardConfig, dt_over_T: float, *, tip_v, angle_error, rate_, action, after, diverged) -> np.ndarray:
-    """The weighted sum above; every signal scaled, shape (B,)."""
+def reward(w: RewardConfig, dt_over_T: float, *, tip_v, angle_error, rate_, action, after, diverged,
+           last=None) -> np.ndarray:
+    """The weighted sum above; every signal scaled, shape (B,); `last`: the episode's last interval."""
     cost = (w.vibration * vibration(tip_v) + w.position * position(angle_error, after)
             + w.rate * rate(rate_, after) + w.effort * effort(action))
-    return -dt_over_T * cost - w.divergence * diverged.astype(float)
+    r = -dt_over_T * cost - w.divergence * diverged.astype(float)
+    if w.final and last is not None:
+        r = r - w.final * (position(angle_error, last) + rate(rate_, last))
+    return r

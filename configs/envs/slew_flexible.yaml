@@ -29,7 +29,7 @@ control:
   record_dt: 0.01     # tip sampled every 10 ms for the metrics
 settle: 2.0           # [s], four first-mode periods
 observation: measured
-reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0}
+reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0, final: 0.0}
 disturbance:
   noise: {angle_error: 0.0001, rate: 0.0002, tip_v: 0.02, tip_v_dot: 0.02, root_strain: 0.02}  # hub encoder (30 urad, 0.1 mrad/s) vs strain gauges
   impulse_probability: 0.5
