@@ -17,6 +17,8 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/rotbeam simulate configs/paper.yaml --law eq38 --t-end 6 --out results/eq38.npz --plot results/eq38_tip.png
+	$(BIN)/rotbeam evaluate --env rotbeam_env/SlewFlexible-v0 --policy agents/trained_policies/slew_flexible_ppo \
+		--episodes 64 --seed 2000000 --out results/slew_flexible
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -42,15 +42,22 @@ def row(name, res, ref=None):
             f"{m('peak_tip_deflection')} | {m('peak_root_strain', 1e6)} | {m('final_angle_error')} | {m('final_rate_error')} | {c['diverged']} |")
 
 
-def table(cfg, policies, episodes, seed):
+def table(cfg, policies, episodes, seed, best=None):
     results = {p: evaluate(cfg, p, episodes, seed, progress=False) for p in policies}
-    best = min(BASELINES, key=lambda p: results[p].summary()["residual_rms"]["mean"])
+    best = best or min(BASELINES, key=lambda p: results[p].summary()["residual_rms"]["mean"])
     ref = results[best].summary()["residual_rms"]["mean"]
-    lines = ["| policy | success | residual RMS [mm] | / best of eq39, cycloidal, zvd | residual peak [mm] | peak tip [mm] | "
+    lines = [f"| policy | success | residual RMS [mm] | / {best} (best of eq39, cycloidal, zvd) | residual peak [mm] | peak tip [mm] | "
              "peak root strain [1e-6] | final angle error [mrad] | final rate error [mrad/s] | diverged |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for p, r in results.items():
         lines.append(row(Path(p).name if "/" in p else p, r, ref))
+    learned = [p for p in policies if "/" in p]
+    if learned and "lqr" in results:  # paired: the same plants, tasks and disturbances episode by episode
+        from rotbeam_env.evaluate import mean_ci
+
+        d = mean_ci(results[learned[0]].metrics["residual_rms"] - results["lqr"].metrics["residual_rms"])
+        lines.append(f"\nPaired difference learned - lqr in residual RMS: {d['mean'] * 1e3:.4f} mm "
+                     f"[{d['ci_low'] * 1e3:.4f}, {d['ci_high'] * 1e3:.4f}] (95 %).")
     return "\n".join(lines), results, best
 
 
@@ -65,7 +72,7 @@ def main(argv=None) -> int:
     policies = list(BASELINES) + list(EXTRA) + [args.policy]
     text, results, best = table(cfg, policies, args.episodes, args.seed)
     print(f"## {ENV}, {args.episodes} held-out episodes (seeds {args.seed}+), disturbances on\n\n{text}\n")
-    text2, results2, _ = table(widened(cfg, 2.0), [best, "lqr", args.policy], args.episodes, args.seed)
+    text2, results2, _ = table(widened(cfg, 2.0), [best, "lqr", args.policy], args.episodes, args.seed, best=best)
     print(f"## twice the dispersions (out of the training distribution)\n\n{text2}\n")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -74,18 +81,24 @@ def main(argv=None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for name, res, color in ((best, results[best], "tab:gray"), ("lqr", results["lqr"], "tab:green"),
-                             ("learned", results[args.policy], "tab:red")):
-        v = res.tip_v * 1e3
-        lo, hi = np.nanpercentile(v, [5, 95], axis=1)
-        ax.fill_between(res.t, lo, hi, color=color, alpha=0.25, lw=0)
-        ax.plot(res.t, np.nanmean(v, axis=1), color=color, lw=1.2, label=f"{name}: mean, 5-95 %")
-    ax.axvline(float(np.mean(results[best].T0)), color="k", ls=":", lw=1, label="mean T0")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("tip deflection v(L) [mm]")
-    ax.set_title(f"SlewFlexible-v0: tip response across {args.episodes} held-out episodes")
-    ax.legend(fontsize=8)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [1.2, 1]})
+    for ax, zoom in zip(axes, (False, True)):
+        for name, res, color in ((best, results[best], "tab:gray"), ("lqr", results["lqr"], "tab:green"),
+                                 ("learned", results[args.policy], "tab:red")):
+            v = res.tip_v * 1e3
+            lo, hi = np.nanpercentile(v, [5, 95], axis=1)
+            ax.fill_between(res.t, lo, hi, color=color, alpha=0.25, lw=0)
+            ax.plot(res.t, np.nanmean(v, axis=1), color=color, lw=1.2, label=f"{name}: mean, 5-95 %")
+        ax.axvline(float(np.mean(results[best].T0)), color="k", ls=":", lw=1, label="mean T0")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("tip deflection v(L) [mm]")
+        if zoom:  # the settling window, where the residual vibration is
+            ax.set_xlim(float(np.mean(results[best].T0)), float(results[best].t[-1]))
+            ax.set_ylim(-3, 3)
+            ax.set_title("after the manoeuvre (zoom)")
+        else:
+            ax.set_title(f"SlewFlexible-v0: {args.episodes} held-out episodes")
+            ax.legend(fontsize=8)
     fig.tight_layout()
     from rotbeam_env.atomic import atomic_write
 
