@@ -28,6 +28,7 @@ class Step(NamedTuple):
     r0: np.ndarray
     r1: np.ndarray
     k_low: np.ndarray  # (B, k) stiffness of the re-linearised low modes over this step [1/s^2]
+    kappa: np.ndarray | None = None  # (B, n) curvature of rho, (r1 - 2 r0 + r_prev)/2, on the stiff modes
 
 
 class DenseOutput:
@@ -51,6 +52,9 @@ class DenseOutput:
         dr = st.r1 - st.r0
         eta = p.E00 * st.eta0 + p.E01 * st.deta0 + p.P0[..., 0] * st.r0 + g[..., 0] * dr
         deta = p.E10 * st.eta0 + p.E11 * st.deta0 + p.P0[..., 1] * st.r0 + g[..., 1] * dr
+        if st.kappa is not None:
+            q = self._curvature(p, tau, span, st.k_low)
+            eta, deta = eta + q[..., 0] * st.kappa, deta + q[..., 1] * st.kappa
         return self._project(eta, deta)
 
     def _dense_weights(self, offsets: tuple) -> np.ndarray:
@@ -96,4 +100,9 @@ class DenseOutput:
         low = self._dense_low(st, np.array(offsets))
         x = np.concatenate([st.eta0, st.deta0, st.r0, st.r1 - st.r0], -1)
         val = _mv(self._dense_weights(offsets), x)
-        return np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1) + low
+        out = np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1) + low
+        if st.kappa is not None:
+            for i, tau in enumerate(offsets):
+                q = self._curvature(self._uniform(float(tau)), np.full(self.B, tau), np.full(self.B, self.h))
+                out[i] += self._project(q[..., 0] * st.kappa, q[..., 1] * st.kappa)
+        return out

@@ -33,7 +33,7 @@ import numpy as np
 from .modal import ModalSystem, modal_system  # noqa: F401  (re-exported)
 from .model import BeamModel, internal_force, strains, tangent
 from .dense import DenseOutput, Step, _mv
-from .propagator import Propagator, propagate, propagate_stiffness
+from .propagator import Propagator, curvature_response, propagate, propagate_stiffness
 
 
 @dataclass
@@ -227,6 +227,26 @@ class Stepper(DenseOutput):
             a[odd] = part
         return Propagator(*arrays)
 
+    def _curvature(self, p: Propagator, tau, h=None, k_low=None) -> np.ndarray:
+        """curvature_response at tau (B,) into a step of length h (B,) (default tau: the step's end)
+        of the modes with k h^2 > 4, the quasi-static ones whose damping lag matters; 0 elsewhere
+        (there the linear interpolation is second order already, and the formula would cancel)."""
+        s = self.system
+        tau = np.broadcast_to(np.asarray(tau, float), (self.B,))
+        h = tau if h is None else np.broadcast_to(np.asarray(h, float), (self.B,))
+        k = s.omega**2
+        if k_low is not None:
+            k = k.copy()
+            k[:, : self.k] = k_low
+        q = curvature_response(p, k, s.c, tau, np.where(h > 0, h, 1.0)[:, None, None])
+        # only where the lag c r'/k^2 is there to be missed: damping ratio >= 0.05 (the stiffness-
+        # proportional Rayleigh damping of the stiff modes). Lightly damped stiff modes ring instead,
+        # and a quadratic through the past value would feed that ringing (measured: the undamped
+        # energy drift doubles).
+        zeta = s.c / (2.0 * s.omega)
+        q = np.where(((k * h[:, None] ** 2 > 4.0) & (zeta >= 0.05))[..., None], q, 0.0)
+        return np.where(np.isfinite(q), q, 0.0)
+
     def _low(self, p: Propagator, tau, k_low: np.ndarray) -> Propagator:
         """p with the first k modes replaced by the re-linearised ones of stiffness k_low (B, k)."""
         return self._with_low(p, propagate_stiffness(k_low, self.system.c[:, : self.k], tau))
@@ -281,6 +301,17 @@ class Stepper(DenseOutput):
         eta0, deta0, r0 = self.eta, self.deta, self._r0
         base_e = p.E00 * eta0 + p.E01 * deta0 + w0[..., 0] * r0
         base_d = p.E10 * eta0 + p.E11 * deta0 + w0[..., 1] * r0
+        # Stiff modes: rho quadratic through r_prev, r0, r1 where the last step had this length
+        # (the modes are quasi-static with the damping lag c r'/omega^4, which the linear
+        # interpolation gets only to first order; physics.md §10 and README "SlewFlexible")
+        curved = self._has_prev & moving & (np.abs(tau - self._tau_prev) <= 1e-12 * np.maximum(tau, 1e-300))
+        kappa_known = None
+        if curved.any():
+            q = np.where(curved[:, None, None], self._curvature(p, tau, k_low=k_low), 0.0)  # (B, n, 2)
+            kappa_known = 0.5 * self._r_prev - r0  # kappa = r1 / 2 + this
+            base_e = base_e + q[..., 0] * kappa_known
+            base_d = base_d + q[..., 1] * kappa_known
+            w1 = w1 + 0.5 * q
         slope = np.where(self._has_prev, tau / np.where(self._has_prev, self._tau_prev, 1.0), 0.0)[:, None]
         r_start = r0 + slope * (r0 - self._r_prev)  # linear extrapolation of rho
         # Fixed point r1 <- rho(base + W r1) for the samples not on Newton. A correction that
@@ -326,7 +357,10 @@ class Stepper(DenseOutput):
         # how many iterations the rest of its batch needed)
         self._track(_mv(self.system.Phi, self.eta), np.where(upd, tau, 0.0))
         self.stats.substeps += 1
-        return Step(t0, t1, eta0, deta0, r0, self._r0.copy(), k_low)
+        kappa = None
+        if kappa_known is not None:
+            kappa = np.where(curved[:, None], 0.5 * self._r0 + kappa_known, 0.0)
+        return Step(t0, t1, eta0, deta0, r0, self._r0.copy(), k_low, kappa)
 
     def _jacobian_inverse(self, idx, hub, w1, q1):
         """(I - d rho/d r1)^-1 for the samples idx at the iterate q1, (len(idx), n, n); NaN where singular."""
@@ -470,9 +504,13 @@ class Stepper(DenseOutput):
                 # restart with the right limit of the law where a breakpoint was reached
                 hit = np.any(np.abs(bps - done[:, None]) <= eps, axis=-1) & (done > cur)
                 if hit.any():
+                    # psi' is continuous at every breakpoint, only psi'' jumps: the right limit of
+                    # rho, and the past value shifted by the same jump (as set_law(continuous)), so
+                    # that a law's breakpoint and a zero-order-hold boundary are integrated alike
                     r_right, _ = self.rho(self._hub(done, "right"), self.eta, self.deta)
-                    self._r0 = np.where(hit[:, None] & ~self.failed[:, None], r_right, self._r0)
-                    self._has_prev &= ~hit
+                    jump = np.where(hit[:, None] & ~self.failed[:, None], r_right - self._r0, 0.0)
+                    self._r0 = self._r0 + jump
+                    self._r_prev = self._r_prev + jump
                 cur = np.where(done >= T1 - eps, T1, done)
             k_next = k_end
             self.t = T1

@@ -143,3 +143,22 @@ def _propagate(sigma: np.ndarray, k_over_sigma: np.ndarray, c: np.ndarray, tau) 
         P0=P0,
         P2=P2,
     )
+
+
+def curvature_response(p: Propagator, k: np.ndarray, c: np.ndarray, tau, h) -> np.ndarray:
+    """Zero-state response (eta, eta') at tau to the forcing q(s) = (s/h)(s/h - 1), (..., n_modes, 2).
+
+    With y0, y1, y2 the responses to 1, s, s^2/2 (y0 = G1 = P0[0], y1 = tau P0[0] - P2[0], and from
+    the equation of motion y2 = (tau^2/2 - c y1 - y0) / k, since y2' = y1, y2'' = y0): q gives
+    (2 y2 / h^2 - y1 / h, 2 y1 / h^2 - y0 / h). Used for the stiff modes only (|k| tau^2 large: no
+    cancellation), where a linear interpolation of rho misses the quasi-static lag c r'/k^2 at first
+    order: the curvature term q (r1 - 2 r0 + r_prev)/2 makes rho quadratic through three points.
+    """
+    t = np.broadcast_to(np.asarray(tau, float)[..., None] if np.ndim(tau) else tau, np.shape(k))
+    y0 = p.P0[..., 0]
+    y1 = t * p.P0[..., 0] - p.P2[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y2 = (0.5 * t**2 - c * y1 - y0) / k
+    h = np.asarray(h, float)
+    h = h[..., 0] if h.ndim == np.ndim(k) + 1 else h  # (B, 1, 1) -> (B, 1) against (B, n)
+    return np.stack([2.0 * y2 / h**2 - y1 / h, 2.0 * y1 / h**2 - y0 / h], axis=-1)

@@ -313,7 +313,7 @@ def test_hold_law_is_the_constant_acceleration_polynomial():
 
 
 def test_chained_hold_intervals_reproduce_eq38_in_the_integrator():
-    """Eq. 38 as four zero-order-hold intervals (set_law at t = 2, 4) equals the eq38 law run directly."""
+    """Eq. 38 as three zero-order-hold intervals (set_law(continuous=True) at t = 2, 4) equals the eq38 law run directly."""
     from rotbeam_env.config import load_config
     from rotbeam_env.integrator import Stepper, modal_system
     from rotbeam_env.laws import make_law
@@ -329,9 +329,9 @@ def test_chained_hold_intervals_reproduce_eq38_in_the_integrator():
     st = Stepper(model=model, system=sysm, law=make_law("hold", psi0=0.0, omega0=0.0, accel=5.0, t0=0.0), h=h,
                  probes=probes(model))
     parts = [st.advance(2.0, np.arange(1, 2001) * 1e-3)]
-    st.set_law(make_law("hold", psi0=10.0, omega0=10.0, accel=-5.0, t0=2.0))
+    st.set_law(make_law("hold", psi0=10.0, omega0=10.0, accel=-5.0, t0=2.0), continuous=True)
     parts.append(st.advance(4.0, np.arange(2001, 4001) * 1e-3))
-    st.set_law(make_law("hold", psi0=20.0, omega0=0.0, accel=0.0, t0=4.0))
+    st.set_law(make_law("hold", psi0=20.0, omega0=0.0, accel=0.0, t0=4.0), continuous=True)
     parts.append(st.advance(5.0, np.arange(4001, 5001) * 1e-3))
     out = np.concatenate(parts)
     v, v_ref = out[:, 0, 0], out_ref[:, 0, 0]
