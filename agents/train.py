@@ -219,10 +219,16 @@ class _SyncNorm:
 
 def _versions() -> dict:
     import platform
+    import subprocess
 
     import gymnasium
     import stable_baselines3
     import torch
 
+    try:  # the code that made the run, when it is a git checkout
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
+                                text=True, timeout=10).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        commit = None
     return {"python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__,
-            "stable_baselines3": stable_baselines3.__version__, "gymnasium": gymnasium.__version__}
+            "stable_baselines3": stable_baselines3.__version__, "gymnasium": gymnasium.__version__, "git_commit": commit}
