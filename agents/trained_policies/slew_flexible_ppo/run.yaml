@@ -125,3 +125,4 @@ versions:
   torch: 2.13.0+cpu
   stable_baselines3: 2.9.2
   gymnasium: 1.4.0
+  git_commit: 57d99ebc9e90ab84f368b3dde1eaadc55c6b5a96
