@@ -102,7 +102,18 @@ class DenseOutput:
         val = _mv(self._dense_weights(offsets), x)
         out = np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1) + low
         if st.kappa is not None:
-            for i, tau in enumerate(offsets):
-                q = self._curvature(self._uniform(float(tau)), np.full(self.B, tau), np.full(self.B, self.h))
-                out[i] += self._project(q[..., 0] * st.kappa, q[..., 1] * st.kappa)
+            val = _mv(self._dense_curvature_weights(offsets), st.kappa)
+            out = out + np.swapaxes(val.reshape(self.B, len(offsets), -1), 0, 1)
         return out
+
+    def _dense_curvature_weights(self, offsets: tuple) -> np.ndarray:
+        """Probe weights of the step's curvature kappa at the offsets of a uniform step, (B, m n_p, n)."""
+        key = ("curvature",) + offsets
+        if key not in self._dense_cache:
+            rows = []
+            for tau in offsets:
+                q = self._curvature(self._uniform(float(tau)), np.full(self.B, tau), np.full(self.B, self.h))
+                coef = np.where(self._vel[None, :, None], q[:, None, :, 1], q[:, None, :, 0])  # (B, n_p, n)
+                rows.append(coef * self._P)
+            self._dense_cache[key] = np.concatenate(rows, axis=1)
+        return self._dense_cache[key]

@@ -230,20 +230,36 @@ class Stepper(DenseOutput):
     def _curvature(self, p: Propagator, tau, h=None, k_low=None) -> np.ndarray:
         """curvature_response at tau (B,) into a step of length h (B,) (default tau: the step's end)
         of the modes with k h^2 > 4, the quasi-static ones whose damping lag matters; 0 elsewhere
-        (there the linear interpolation is second order already, and the formula would cancel)."""
+        (there the linear interpolation is second order already, and the formula would cancel).
+        `k_low`: the re-linearised stiffness of the first k modes in p (their columns are redone)."""
         s = self.system
         tau = np.broadcast_to(np.asarray(tau, float), (self.B,))
         h = tau if h is None else np.broadcast_to(np.asarray(h, float), (self.B,))
-        k = s.omega**2
+        uniform = (tau == tau[0]).all() and (h == h[0]).all()
+        key = ("curvature", float(tau[0]), float(h[0]))
+        if uniform and key in self._cache:  # uniform steps and dense offsets recur: cached like the propagators
+            q = self._cache[key]
+        else:
+            q = self._curvature_of(p, s.omega**2, s.c, tau, h)
+            if uniform:
+                self._cache[key] = q
         if k_low is not None:
-            k = k.copy()
-            k[:, : self.k] = k_low
-        q = curvature_response(p, k, s.c, tau, np.where(h > 0, h, 1.0)[:, None, None])
+            k = self.k
+            low = Propagator(*(a[:, :k] for a in p))
+            q = q.copy()
+            q[:, :k] = self._curvature_of(low, k_low, s.c[:, :k], tau, h, s.omega[:, :k])
+        return q
+
+    @staticmethod
+    def _curvature_of(p, k, c, tau, h, omega=None) -> np.ndarray:
+        q = curvature_response(p, k, c, tau, np.where(h > 0, h, 1.0)[:, None, None])
         # only where the lag c r'/k^2 is there to be missed: damping ratio >= 0.05 (the stiffness-
         # proportional Rayleigh damping of the stiff modes). Lightly damped stiff modes ring instead,
         # and a quadratic through the past value would feed that ringing (measured: the undamped
         # energy drift doubles).
-        zeta = s.c / (2.0 * s.omega)
+        omega = np.sqrt(np.maximum(k, 0.0)) if omega is None else omega
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zeta = c / (2.0 * omega)
         q = np.where(((k * h[:, None] ** 2 > 4.0) & (zeta >= 0.05))[..., None], q, 0.0)
         return np.where(np.isfinite(q), q, 0.0)
 
