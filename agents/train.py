@@ -167,8 +167,9 @@ def train(algo: str, env_id: str, *, timesteps: int | None = None, seed: int = 0
     freq = int(eval_freq or max(total // (10 * n), 1))
     callbacks = CallbackList([
         CheckpointCallback(save_freq=freq, save_path=str(out / "checkpoints"), save_vecnormalize=True),
-        _SyncNorm(EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=freq, best_model_save_path=str(out / "best"),
-                               log_path=str(out / "eval"), deterministic=True), venv),
+        EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=freq, best_model_save_path=str(out / "best"),
+                     log_path=str(out / "eval"), deterministic=True,
+                     callback_on_new_best=_save_normalization(out / "best" / "vecnormalize.pkl")),
     ])
     t0 = time.perf_counter()
     model.learn(total_timesteps=max(total - done, 0), callback=callbacks, progress_bar=progress,
@@ -194,27 +195,20 @@ def _write(path: Path, data: bytes) -> None:
     atomic_write(path, lambda f: f.write(data))
 
 
-class _SyncNorm:
-    """Wraps an EvalCallback so that the eval env uses the training env's current normalisation,
-    and saves those statistics beside the best model (so best_model.zip and its statistics match)."""
+def _save_normalization(path: Path):
+    """Callback for EvalCallback(callback_on_new_best=...): saves the training env's VecNormalize
+    statistics beside each new best model, so that best_model.zip and its statistics match (the
+    EvalCallback itself syncs them into the eval env before evaluating)."""
+    from stable_baselines3.common.callbacks import BaseCallback
 
-    def __new__(cls, cb, train_env):
-        from stable_baselines3.common.callbacks import EventCallback
-        from stable_baselines3.common.vec_env import sync_envs_normalization
+    class SaveNormalization(BaseCallback):
+        def _on_step(self) -> bool:
+            vn = self.model.get_vec_normalize_env()
+            if vn is not None:
+                vn.save(str(path))
+            return True
 
-        class Synced(type(cb)):
-            def _on_step(self) -> bool:
-                if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
-                    sync_envs_normalization(train_env, self.eval_env)
-                best_before = self.best_mean_reward
-                ok = super()._on_step()
-                if self.best_mean_reward > best_before and self.best_model_save_path:
-                    train_env.save(str(Path(self.best_model_save_path) / "vecnormalize.pkl"))
-                return ok
-
-        cb.__class__ = Synced
-        assert isinstance(cb, EventCallback)
-        return cb
+    return SaveNormalization()
 
 
 def _versions() -> dict:

@@ -43,7 +43,8 @@ class Core:
         self.impulse_J = np.zeros(self.B)  # its size [N s]
         self.diverged = np.zeros(self.B, bool)
         self.started = np.zeros(self.B, bool)
-        self._zero_metrics(np.arange(self.B))
+        # running metric accumulators, (B,) each
+        self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
 
     # -- scales: order-one observations -----------------------------------------------------------
     def _scales(self) -> None:
@@ -104,8 +105,6 @@ class Core:
         self._zero_metrics(idx)
 
     def _zero_metrics(self, idx) -> None:
-        if not hasattr(self, "m"):
-            self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
         for v in self.m.values():
             v[idx] = 0.0
 

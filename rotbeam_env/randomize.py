@@ -59,7 +59,7 @@ def check_params(cfg: EnvConfig, k_auto: float, given: Mapping, n: int = 1) -> d
             raise ValueError(f"options['params']: unknown parameter {key!r}; this environment's parameters are {list(names)}")
     mean = means(cfg, k_auto)
     for key in names:
-        v = np.asarray(given.get(key, mean[key]), dtype=float) if key in given else np.asarray(mean[key], float)
+        v = np.asarray(given.get(key, mean[key]), dtype=float)
         if v.ndim > 1 or (v.ndim == 1 and v.shape[0] != n):
             raise ValueError(f"options['params'][{key!r}] has shape {v.shape}: expected a number or ({n},)")
         v = np.broadcast_to(v, (n,)).astype(float)

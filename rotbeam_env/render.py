@@ -14,9 +14,7 @@ alpha [rad] (the episode's clamping angle; default: the configured mean).
 """
 from __future__ import annotations
 
-import os
 import shutil
-import tempfile
 import warnings
 from pathlib import Path
 from typing import Sequence
@@ -29,6 +27,7 @@ from matplotlib.patches import Circle
 from PIL import Image
 
 from . import assembly
+from .atomic import atomic_path
 from .env_config import EnvConfig
 from .model import BeamModel
 
@@ -210,10 +209,7 @@ class Renderer:
                                "install ffmpeg or save a .gif")
         if not trace:
             raise ValueError("save(): the trace is empty (reset the environment first)")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-        os.close(fd)
-        try:
+        with atomic_path(path, suffix=suffix) as tmp:
             if suffix == ".gif":
                 writer = _GifWriter(fps=fps)
                 with writer.saving(self.fig, tmp, dpi=DPI):
@@ -233,13 +229,6 @@ class Renderer:
                 finally:
                     for a in self._dynamic:
                         a.set_animated(True)
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
         return path
 
     def close(self) -> None:

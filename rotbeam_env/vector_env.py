@@ -70,6 +70,9 @@ class RotbeamVectorEnv(VectorEnv):
         unknown = set(options) - {"params", "reset_mask"}
         if unknown:
             raise ValueError(f"reset options: unknown key(s) {sorted(unknown)}; valid: 'params', 'reset_mask'")
+        mask = np.asarray(options.get("reset_mask", np.ones(self.num_envs, bool)), bool)
+        if mask.shape != (self.num_envs,):
+            raise ValueError(f"options['reset_mask'] has shape {mask.shape}: expected ({self.num_envs},)")
         if seed is not None or self._rngs is None:
             if seed is None or isinstance(seed, (int, np.integer)):
                 seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
@@ -77,17 +80,11 @@ class RotbeamVectorEnv(VectorEnv):
                 seeds = list(seed)
                 if len(seeds) != self.num_envs:
                     raise ValueError(f"seed has {len(seeds)} entries: expected num_envs = {self.num_envs}")
-            mask0 = np.asarray(options.get("reset_mask", np.ones(self.num_envs, bool)), bool).reshape(-1)
-            if self._rngs is None or mask0.size != self.num_envs:
-                mask0 = np.ones(self.num_envs, bool)
+            reseed = mask if self._rngs is not None else np.ones(self.num_envs, bool)
             rngs = list(self._rngs or [None] * self.num_envs)
-            for i in range(self.num_envs):  # a partial reset re-seeds only the sub-environments it resets
-                if mask0[i]:
-                    rngs[i] = seeding.np_random(seeds[i])[0]
+            for i in np.flatnonzero(reseed):  # a partial reset re-seeds only the sub-environments it resets
+                rngs[i] = seeding.np_random(seeds[i])[0]
             self._rngs = rngs
-        mask = np.asarray(options.get("reset_mask", np.ones(self.num_envs, bool)), bool)
-        if mask.shape != (self.num_envs,):
-            raise ValueError(f"options['reset_mask'] has shape {mask.shape}: expected ({self.num_envs},)")
         idx = np.flatnonzero(mask)
         self.core.reset(idx, self._rngs, options.get("params"))
         self.steps[idx] = 0
