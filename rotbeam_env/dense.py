@@ -82,6 +82,8 @@ class DenseOutput:
         """
         k = self.k
         p = self._low_dense
+        if p is None and self._compiled:
+            return self._compiled_dense_low(st, offsets)
         if p is None or p.E00.shape[0] != len(offsets):
             shape = (len(offsets),) + st.k_low.shape  # (m, B, k)
             p = propagate_stiffness(np.broadcast_to(st.k_low, shape), np.broadcast_to(self.system.c[:, :k], shape),

@@ -39,6 +39,7 @@ import numpy as np
 from .modal import ModalSystem, modal_system  # noqa: F401  (re-exported)
 from .model import BeamModel, internal_force, strains, tangent
 from .dense import DenseOutput, Step, _mv
+from .compiled import CompiledStep
 from .newton import ChordNewton
 from .propagator import Propagator, curvature_response, propagate, propagate_stiffness
 
@@ -55,7 +56,7 @@ class Stats:
 
 
 @dataclass
-class Stepper(DenseOutput, ChordNewton):
+class Stepper(DenseOutput, ChordNewton, CompiledStep):
     """Advances B samples of Eq. 28 under a hub law; the state is (eta, eta') in the modal basis.
 
     `h` step [s]; `rtol` tolerance of the end-of-step solve (relative, modal energy norm);
@@ -72,6 +73,7 @@ class Stepper(DenseOutput, ChordNewton):
     max_newton: int = 12
     probes: dict = field(default_factory=dict)
     t: float = 0.0
+    kernel: str = "auto"
 
     def __post_init__(self):
         B, n = self.system.omega.shape
@@ -103,6 +105,8 @@ class Stepper(DenseOutput, ChordNewton):
         self._t_end = self._w_end = None  # psi' at the end of the last step
         self._low_dense = None
         self._r0 = None
+        self._kdata = None
+        self._compiled = self._use_kernels()
         self.set_law(self.law)
         self._hub_end = tuple(np.array(v, float) for v in self._hub(self.t, "left"))
 
@@ -145,6 +149,7 @@ class Stepper(DenseOutput, ChordNewton):
         st = self.stats
         for name in ("max_slope", "max_rotation", "q_norm2_integral"):
             getattr(st, name)[idx] = 0.0
+        self._kdata = None
         self._cache.clear()  # propagators hold every sample's rows
         self._dense_cache.clear()
         self._low_dense = None
@@ -291,6 +296,8 @@ class Stepper(DenseOutput, ChordNewton):
         """Advance every sample from t0 to t1 (B,) (t1 = t0: identity); `offsets` (m,): output offsets
         of a uniform step, whose low-mode propagators are then evaluated with the step's."""
         tau = t1 - t0
+        if self._compiled and tau[0] > 0 and (tau == tau[0]).all() and (t0 == t0[0]).all():
+            return self._compiled_substep(t0, t1, float(tau[0]))
         moving = tau > 0
         hub = self._hub(t1, "left")
         # the step's mean psi'^2 sets the low modes' stiffness for this step (exact for psi'
@@ -426,6 +433,18 @@ class Stepper(DenseOutput, ChordNewton):
             cur = np.full(self.B, self.t)
             k_end = int(np.searchsorted(out_times, T1 + eps, side="right"))
             ks = np.arange(k_next, k_end)
+            if not bps.size or not ((bps > self.t + eps) & (bps <= T1 + eps)).any():
+                # no breakpoint in this step for any sample: one substep of all (the common case)
+                end = np.full(self.B, T1)
+                uniform = abs(T1 - self.t - self.h) <= eps
+                offsets = np.round(out_times[ks] - self.t, 12) if (uniform and ks.size) else None
+                st = self._substep(cur, end, offsets)
+                if ks.size and uniform:
+                    out[ks] = self._dense_uniform(st, out_times[ks])
+                else:
+                    for k in ks:
+                        out[k] = self._dense(st, out_times[k])
+                cur = end
             while np.any(cur < T1 - eps):
                 later = np.where(bps > cur[:, None] + eps, bps, np.inf).min(-1, initial=np.inf)
                 # a breakpoint within eps of the step end becomes the step end, exactly, so

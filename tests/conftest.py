@@ -1,7 +1,29 @@
 """Shared test fixtures."""
 from __future__ import annotations
 
+import math
+
 import pytest
+
+from rotbeam_env.config import load_config, section_properties
+from rotbeam_env.model import build_model
+from rotbeam_env.section import direct_section
+
+# ------------------------------------------------ finite-element helpers (test_element, test_model, test_frequencies)
+# Every expected value in those modules is a closed form or an independent computation done in the tests
+# (exact cantilever frequency equations, static beam formulas, Green-Lagrange strain energy, Southwell
+# coefficients), never a number produced by the package itself.
+
+# The paper's beam (physics.md §3.2, {0/0/0/0}): the box section of load_config() defaults.
+PAPER = section_properties(load_config())
+# Its Euler-Bernoulli counterpart: same EA, EI, rhoA; no shear flexibility, no rotary inertia.
+EB = direct_section(EA=PAPER.EA, EI=PAPER.EI, GAs=math.inf, rhoA=PAPER.rhoA, rhoI=0.0, EI4=PAPER.EI4)
+
+
+def cantilever(section, n_elem, *, L=1.0, R0=0.0, **kw):
+    """Beam clamped at the root (rigid hub: u = v = theta = 0 at x = 0)."""
+    return build_model(sections=section, length=L, hub_radius=R0, n_elem=n_elem, rigid_hub=True, **kw)
+
 
 TINY_STUDY = """name: {name}
 description: "tiny Eq. 39 study"

@@ -1,0 +1,145 @@
+"""The compiled step (kernels, compiled) against the numpy path it replaces, piece by piece and whole runs.
+
+Two independent implementations of the same arithmetic: each comparison fails if either drifts.
+Runs cover the branches of the step: fixed point (paper beam), Newton with backtracking (the
+slender SlewFlexible arm), breakpoints inside a batch, failure flags (the linear Kane spin-up),
+per-sample sections and the parallel variant (a vector env with a random ply modulus).
+"""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from rotbeam_env import kernels, simulate
+from rotbeam_env.config import load_config
+from rotbeam_env.env_config import load_env_config
+from rotbeam_env.laws import make_law
+from rotbeam_env.propagator import propagate_stiffness
+from rotbeam_env.strain_energy import Constants, gradient, hessian
+
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
+KANE = Path(__file__).resolve().parents[1] / "configs" / "kane.yaml"
+
+
+def rel_max(x, ref) -> float:
+    return float(np.nanmax(np.abs(np.asarray(x) - ref)) / np.nanmax(np.abs(ref)))
+
+
+# ------------------------------------------------------------------------------------------ pieces
+@pytest.mark.parametrize("quartic", [True, False])
+def test_point_gradient_and_hessian_equal_strain_energy(quartic):
+    rng = np.random.default_rng(1)
+    s = rng.normal(0.0, 0.02, (4, 7))
+    k = dict(EA=3.1e6, EI=27.0, EI4=4.0, GA=1.2e6, GI=0.8)
+    ref_g = gradient(s, Constants(*(np.array(k[n]) for n in ("EA", "EI", "EI4", "GA", "GI"))), quartic)
+    ref_H = hessian(s, Constants(*(np.array(k[n]) for n in ("EA", "EI", "EI4", "GA", "GI"))), quartic)
+    g, H = np.empty(4), np.empty((4, 4))
+    for p in range(s.shape[1]):
+        kernels._gradient(*s[:, p], k["EA"], k["EI"], k["EI4"], k["GA"], k["GI"], quartic, g)
+        kernels._hessian(*s[:, p], k["EA"], k["EI"], k["EI4"], k["GA"], k["GI"], quartic, H)
+        np.testing.assert_allclose(g, ref_g[:, p], rtol=1e-12, atol=1e-12 * np.abs(ref_g).max())
+        np.testing.assert_allclose(H, ref_H[:, :, p], rtol=1e-12, atol=1e-12 * np.abs(ref_H).max())
+
+
+def test_sparse_strain_map_reproduces_the_dense_map():
+    model = simulate.model_from_config(load_config(overrides=["beam.elements=5"]))
+    idx, C = kernels.sparse_strain_map(model.strain_map)
+    assert idx.shape[1] == 6  # an element's six dofs
+    q = np.random.default_rng(2).normal(size=model.n)
+    dense = (q @ model.strain_map[0]).reshape(4, -1)
+    sparse = np.einsum("paj,pj->ap", C[0], q[idx])
+    np.testing.assert_allclose(sparse, dense, rtol=1e-13, atol=1e-15 * np.abs(dense).max())
+
+
+# stiffness k [1/s^2] (any sign), damping c [1/s], step t [s]: the branches of the closed form and the series
+MODES = [(377.0**2, 0.5, 0.01), (377.0**2, 754.0, 0.005), (377.0**2, 3000.0, 0.005), (16e12, 1.2e5, 1e-3),
+         (-0.3, 0.02, 0.02), (1e-3, 1e-4, 0.02), (0.0, 0.0, 0.02), (25.0, 0.0, 0.5)]
+
+
+@pytest.mark.parametrize("k, c, t", MODES)
+def test_mode_propagator_equals_numpy(k, c, t):
+    ref = propagate_stiffness(np.array([k]), np.array([c]), t)
+    out = np.empty(8)
+    kernels._propagate_mode(k, c, t, out)
+    want = [ref.E00[0], ref.E01[0], ref.E10[0], ref.E11[0], *ref.P0[0], *ref.P2[0]]
+    np.testing.assert_allclose(out, want, rtol=1e-11, atol=1e-300)
+
+
+# -------------------------------------------------------------------------------------------- runs
+def _both(monkeypatch, run):
+    monkeypatch.setenv("ROTBEAM_KERNEL", "numpy")
+    ref = run()
+    monkeypatch.setenv("ROTBEAM_KERNEL", "numba")
+    return ref, run()
+
+
+def test_paper_case_with_breakpoints_equals_numpy(monkeypatch):
+    """Fixed-point steps; Eq. 39 with T0 off the step grid (a restart inside a step); B = 1."""
+    config = load_config(overrides=["beam.elements=6"])
+    law = make_law("eq39", psi0=0.9, T0=0.2683)
+    ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 0.4, 1e-3))
+    assert rel_max(new.tip_v, ref.tip_v) < 1e-10 and rel_max(new.tip_u, ref.tip_u) < 1e-10
+    assert new.max_slope[0] == pytest.approx(ref.max_slope[0], rel=1e-10)
+    assert new.q_norm2_integral[0] == pytest.approx(ref.q_norm2_integral[0], rel=1e-10)
+    assert new.meta["evaluations"] == ref.meta["evaluations"]
+
+
+def test_newton_steps_on_the_slender_arm_equal_numpy(monkeypatch):
+    """The SlewFlexible arm needs Newton nearly every step (chord reuse, backtracking)."""
+    config = load_env_config("slew_flexible").plant
+    law = make_law("eq39", psi0=0.3, T0=1.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 1.0, 0.01))
+    assert ref.meta["newton_sample_steps"] > 0.5 * ref.steps  # the branch is exercised
+    assert new.meta["newton_sample_steps"] == ref.meta["newton_sample_steps"]
+    assert rel_max(new.tip_v, ref.tip_v) < 1e-9
+
+
+def test_batch_with_per_sample_breakpoints_equals_numpy(monkeypatch):
+    """Nine samples (the parallel variant): compiled uniform steps and numpy substeps at the
+    breakpoints alternate within one run; each sample must still equal the numpy run."""
+    config = load_config(overrides=["beam.elements=6"])
+    rng = np.random.default_rng(3)
+    psi0, T0 = rng.uniform(0.3, 0.9, 9), rng.uniform(0.12, 0.27, 9)
+    k_v = simulate.springs(config, simulate.model_from_config(config))[0] * rng.uniform(0.5, 2.0, 9)
+    law = make_law("eq39", psi0=psi0, T0=T0)
+    ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 0.35, 1e-3, k_v=k_v))
+    assert rel_max(new.tip_v, ref.tip_v) < 1e-10
+    np.testing.assert_allclose(new.max_slope, ref.max_slope, rtol=1e-10)
+
+
+def test_failure_flags_equal_numpy(monkeypatch):
+    """The linear Kane beam spun up above its first frequency diverges: same flag, same instant."""
+    config = load_config(KANE, ["beam.elements=4", "damping.zeta=[0.01,0.01]", "model.nonlinear=false"])
+    law = make_law("spinup", omega_s=[6.0, 0.5], t_s=[15.0, 15.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 20.0, 0.01))
+    assert ref.failed[0] and not ref.failed[1]
+    np.testing.assert_array_equal(new.failed, ref.failed)
+    np.testing.assert_array_equal(new.diverged, ref.diverged)
+    np.testing.assert_array_equal(new.t_fail, ref.t_fail)
+    assert rel_max(new.tip_v[:, 1], ref.tip_v[:, 1]) < 1e-10
+
+
+def test_vector_env_with_per_sample_sections_equals_numpy(monkeypatch):
+    """SlewFlexible draws E1 per episode (one section per sample); 8 envs, the parallel variant."""
+    def run():
+        envs = gym.make_vec("rotbeam_env/SlewFlexible-v0", num_envs=8, vectorization_mode="vector_entry_point")
+        obs, _ = envs.reset(seed=11)
+        actions = np.random.default_rng(4).uniform(-0.5, 0.5, (25, 8, 1)).astype(np.float32)
+        out = [obs]
+        for a in actions:
+            out.append(envs.step(a)[0])
+        tip = envs.unwrapped.core.plant.q()
+        envs.close()
+        return np.array(out), tip
+
+    (o_ref, q_ref), (o_new, q_new) = _both(monkeypatch, run)
+    assert rel_max(q_new, q_ref) < 1e-9
+    np.testing.assert_allclose(o_new, o_ref, rtol=1e-5, atol=1e-6)
