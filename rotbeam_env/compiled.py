@@ -56,9 +56,9 @@ class CompiledStep:
         """_substep for every sample from t0[0] over tau > 0, in one compiled call."""
         d = self._kernel_data()
         Eh, P0h, P2h, qh = self._kernel_propagators(tau)
-        w1, a1 = self._hub(t1, "left")
+        w1, a1 = self._hub(float(t1[0]), "left")
         same = self._w_end is not None and np.array_equal(self._t_end, t0)
-        w0 = self._w_end if same else self._hub(t0, "right")[0]
+        w0 = self._w_end if same else self._hub(float(t0[0]), "right")[0]
         self._t_end, self._w_end = t1, w1
         B, n, k = self.B, self.n, self.k
         st = self.stats
@@ -71,7 +71,7 @@ class CompiledStep:
         eta1, deta1, r1 = np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
         k_low, kappa = np.empty((B, k)), np.empty((B, n))
         curved, went = np.empty(B, bool), np.empty(B, bool)
-        evals = np.zeros(B, np.int64)
+        evals = np.zeros((B, 2), np.int64)
         kernels.step(
             float(tau), float(t0[0]), _c(w0), _c(w1), _c(a1), float(self.rtol), int(self.max_fixed_point),
             int(self.max_newton), 10.0 * self.model.length,
@@ -85,10 +85,18 @@ class CompiledStep:
         )
         self.eta, self.deta, self._r0 = eta1, deta1, r1
         self._low_dense = None
-        st.evaluations += int(evals.max(initial=0))
+        st.evaluations += int(evals[:, 0].max(initial=0))  # as the batched numpy path counts them
+        st.jacobians += int(evals[:, 1].sum())
         st.newton_samples += int(went.sum())
         st.substeps += 1
         return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if curved.any() else None)
+
+    def _compiled_jump(self, w0, a0, w1, a1) -> None:
+        """rho(t+) - rho(t-) of the hub terms added to rho and its past value (set_law(continuous))."""
+        d = self._kernel_data()
+        self._r0, self._r_prev = _c(self._r0).copy(), _c(self._r_prev).copy()
+        kernels.hub_jump(_c(w0), _c(a0), _c(w1), _c(a1), d["fA"], d["fT"], d["Ghat"], _c(self.eta), _c(self.deta),
+                         self.failed, self._r0, self._r_prev)
 
     def _compiled_dense_low(self, st: Step, offsets: np.ndarray) -> np.ndarray:
         d = self._kernel_data()

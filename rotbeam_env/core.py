@@ -22,6 +22,11 @@ FULL_MODES = 4
 METRICS = ("final_angle_error", "final_rate_error", "residual_rms", "residual_peak", "peak_tip_deflection", "peak_root_strain")
 
 
+def _finite(x: np.ndarray) -> np.ndarray:
+    """x with every non-finite entry replaced by 0."""
+    return np.where(np.isfinite(x), x, 0.0)
+
+
 class Core:
     """B episodes of the positioning task on the plant of `cfg`."""
 
@@ -64,6 +69,13 @@ class Core:
         k = min(FULL_MODES, Phi.shape[-1])
         self.mode_tip = np.abs(Phi[self.plant.model.tip_v, :k])  # nominal tip amplitude per unit eta
         self.mode_w = self.plant.stepper.system.omega[0, :k]
+        self._signal_scales = np.array([self.v_s, self.vdot_s, self.eps_s])
+        # noisy observation entries in the order of the config's noise table (the order of the draws)
+        noisy = [(MEASURED.index(name), std) for name, std in cfg.disturbance.noise.items() if std > 0]
+        self._noise_cols = np.array([c for c, _ in noisy], int)
+        self._noise_std = np.array([std for _, std in noisy], float)
+        m = int(np.ceil(cfg.control.dt / cfg.control.record_dt - 1e-9)) + 1
+        self._rec_offsets = cfg.control.record_dt * np.arange(1, m + 1)[:, None]  # recording instants in an interval
 
     @property
     def obs_size(self) -> int:
@@ -122,7 +134,7 @@ class Core:
             self.impulse_t[i] = np.inf
         before = self.plant.failed.copy()
         rec = self.plant.advance(cfg.control.max_accel * action)  # (m, B, 3)
-        t_rec = self.t[None, :] + cfg.control.record_dt * np.arange(1, rec.shape[0] + 1)[:, None]
+        t_rec = self.t[None, :] + self._rec_offsets[: rec.shape[0]]
         self.t = self.t + dt
         self.last_action = action.copy()
         failed = self.plant.failed & ~before
@@ -130,10 +142,10 @@ class Core:
         bad = failed | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > cfg.limits.max_deflection * cfg.plant.beam.length)
         newly = bad & ~self.diverged
         self.diverged |= bad
-        self.signals = np.where(self.diverged[:, None], np.nan_to_num(self.signals), end)
+        self.signals = np.where(self.diverged[:, None], _finite(self.signals), end)
         self._accumulate(rec, t_rec)
         r = rewards.reward(
-            cfg.reward, dt / self.T_s, tip_v=np.nan_to_num(self.signals[:, 0]) / self.v_s,
+            cfg.reward, dt / self.T_s, tip_v=_finite(self.signals[:, 0]) / self.v_s,
             angle_error=(self.target - self.plant.psi) / self.psi_s, rate_=self.plant.omega / self.rate_s,
             action=action, after=self.t > self.T0 + 1e-9, diverged=newly,
             last=self.t >= cfg.max_episode_steps * dt - 1e-9,
@@ -142,8 +154,8 @@ class Core:
 
     def _accumulate(self, rec: np.ndarray, t_rec: np.ndarray) -> None:
         """Running metrics from the recorded instants of the interval (m, B)."""
-        v = np.nan_to_num(rec[..., 0])
-        eps = np.nan_to_num(rec[..., 2])
+        v = _finite(rec[..., 0])
+        eps = _finite(rec[..., 2])
         during = t_rec <= self.T0[None, :] + 1e-9
         settling = (t_rec > self.T0[None, :] + 1e-9) & (t_rec <= self.T0[None, :] + self.cfg.settle + 1e-9)
         m = self.m
@@ -159,32 +171,25 @@ class Core:
         """Observations (B, obs_size) (or of the episodes idx), float32, scaled to order one, with the
         configured sensor noise drawn from each episode's generator."""
         idx = np.arange(self.B) if idx is None else np.asarray(idx, int)
-        sig = np.nan_to_num(self.signals)
-        cols = {
-            "angle_error": (self.target - self.plant.psi) / self.psi_s,
-            "rate": self.plant.omega / self.rate_s,
-            "time_left": (self.T0 - self.t) / self.T_s,
-            "tip_v": sig[:, 0] / self.v_s,
-            "tip_v_dot": sig[:, 1] / self.vdot_s,
-            "root_strain": sig[:, 2] / self.eps_s,
-            "target": self.target / self.psi_s,
-            "T0": self.T0 / self.T_s,
-            "last_action": self.last_action,
-        }
-        noise = self.cfg.disturbance.noise
-        for name, std in noise.items():
-            if std > 0:
-                noise_i = np.zeros(self.B)
-                noise_i[idx] = [rngs[i].standard_normal() for i in idx]
-                cols[name] = cols[name] + std * noise_i
-        obs = [cols[k] for k in MEASURED]
+        sig = _finite(self.signals)
+        obs = np.empty((self.B, self.obs_size))
+        obs[:, 0] = (self.target - self.plant.psi) / self.psi_s
+        obs[:, 1] = self.plant.omega / self.rate_s
+        obs[:, 2] = (self.T0 - self.t) / self.T_s
+        obs[:, 3:6] = sig / self._signal_scales
+        obs[:, 6] = self.target / self.psi_s
+        obs[:, 7] = self.T0 / self.T_s
+        obs[:, 8] = self.last_action
+        if self._noise_cols.size and idx.size:
+            # one draw per noisy entry from each episode's generator, in MEASURED order
+            noise = np.stack([rngs[i].standard_normal(self._noise_cols.size) for i in idx])
+            obs[idx[:, None], self._noise_cols] += self._noise_std * noise
         if self.cfg.observation == "full":
             st = self.plant.stepper
             k = self.mode_tip.size
-            obs += list((st.eta[:, :k] * self.mode_tip / self.v_s).T)
-            obs += list((st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)).T)
-        out = np.stack(obs, axis=-1)[idx]
-        out = np.where(np.isfinite(out), out, 0.0)
+            obs[:, 9: 9 + k] = st.eta[:, :k] * self.mode_tip / self.v_s
+            obs[:, 9 + k:] = st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)
+        out = _finite(obs[idx])
         b = self.cfg.limits.observation_bound
         return np.clip(out, -b, b).astype(np.float32)
 

@@ -50,6 +50,7 @@ class Stats:
     substeps: int = 0  # steps including restarts at breakpoints
     evaluations: int = 0  # evaluations of rho (batched)
     newton_samples: int = 0  # sample-steps that needed Newton
+    jacobians: int = 0  # Newton Jacobians formed (per sample)
     max_slope: np.ndarray | None = None  # (B,) max |v'| over the beam and time [rad]
     max_rotation: np.ndarray | None = None  # (B,) max |theta| [rad]
     q_norm2_integral: np.ndarray | None = None  # (B,) int ||q||^2 dt (Eq. 37 integrand) [m^2 s]
@@ -171,6 +172,8 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
     # -- the modal right-hand side ------------------------------------------------------
     def _hub(self, t, side: str, idx=None):
         """psi' [rad/s], psi'' [rad/s^2] at t (scalar or per sample), (B,) or (len(idx),)."""
+        if idx is None and np.ndim(t) == 0:
+            return self.law.rates(t, side)
         law = self.law if idx is None else self.law.take(idx)
         size = self.B if idx is None else len(idx)
         _, w, a = law.evaluate(t, side=side)
@@ -204,11 +207,14 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
             w0, a0 = self._hub_end  # the last law's values where the last advance ended
             w1, a1 = self._hub(self.t, "right")
             s = self.system
-            dw2, da, dw = (w1**2 - w0**2)[:, None], (a1 - a0)[:, None], (w1 - w0)[:, None]
-            jump = dw2 * (s.fA + self.eta) - da * s.fT + _mv(s.Ghat, 0.5 * da * self.eta + dw * self.deta)
-            jump = np.where(self.failed[:, None], 0.0, jump)
-            self._r0 = self._r0 + jump
-            self._r_prev = self._r_prev + jump
+            if self._compiled:
+                self._compiled_jump(w0, a0, w1, a1)
+            else:
+                dw2, da, dw = (w1**2 - w0**2)[:, None], (a1 - a0)[:, None], (w1 - w0)[:, None]
+                jump = dw2 * (s.fA + self.eta) - da * s.fT + _mv(s.Ghat, 0.5 * da * self.eta + dw * self.deta)
+                jump = np.where(self.failed[:, None], 0.0, jump)
+                self._r0 = self._r0 + jump
+                self._r_prev = self._r_prev + jump
         else:
             self._r0, self._q_end = self.rho(self._hub(self.t, "right"), self.eta, self.deta)
             self._r_prev = np.zeros_like(self._r0)

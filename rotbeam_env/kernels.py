@@ -38,11 +38,12 @@ def enabled() -> bool:
     return AVAILABLE and os.environ.get("ROTBEAM_KERNEL", "numba").lower() != "numpy"
 
 
-def _jit(parallel=False):
+def _jit(parallel=False, inline=False):
     def wrap(f):
         if not AVAILABLE:
             return f
-        return numba.njit(cache=True, nogil=True, parallel=parallel, error_model="numpy")(f)
+        kw = dict(inline="always") if inline else {}
+        return numba.njit(cache=True, nogil=True, parallel=parallel, error_model="numpy", **kw)(f)
 
     return wrap
 
@@ -254,7 +255,19 @@ def _jacobian_inverse(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, 
                     for a in range(4):
                         y += C[sec, p, a, i] * HC[a, j]
                     K[idx[p, i], idx[p, j]] += y
-        D -= np.dot(PhiT[bi], np.dot(K, Phi[bi]))
+        # D -= Phi^T K Phi: K is banded (a point couples one element's dofs), KPhi first
+        KP = np.zeros((nf, n))
+        for i in range(nf):
+            for j in range(nf):
+                x = K[i, j]
+                if x != 0.0:
+                    for col in range(n):
+                        KP[i, col] += x * Phi[bi, j, col]
+        for i in range(n):
+            for j in range(nf):
+                x = Phi[bi, j, i]
+                for col in range(n):
+                    D[i, col] -= x * KP[j, col]
     J = np.empty((n, n))
     for i in range(n):
         for j in range(n):
@@ -352,12 +365,12 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
     """Advance every sample by tau from t0 (integrator.Stepper._substep with all samples on one
     step; see there for the method). State arrays are updated in place; r0 (a copy) becomes the
     step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n), curved (B,),
-    per-sample rho evaluations and Newton flags."""
+    per-sample counts (rho evaluations, Jacobians) (B, 2) and Newton flags."""
     B, n = eta.shape
     k = shift.shape[1]
     nf = Phi.shape[1]
     for bi in prange(B):
-        sec = bi if per_sample else 0
+        sec = np.int64(bi) if per_sample else np.int64(0)  # (the prange index may be unsigned)
         We = np.empty(n)  # W_eta, W_eta': weights of r1 in the end state
         Wd = np.empty(n)
         be = np.empty(n)  # the end state without r1
@@ -438,13 +451,14 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
         went_newton[bi] = not converged
         newton[bi] = not converged
         if not converged:
-            ok, used = _newton(bi, w1[bi], a1[bi], be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, shift,
+            ok, used, jacs = _newton(bi, w1[bi], a1[bi], be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, shift,
                                nonlinear, quartic, idx, C, consts, weights, sec, Jinv, J_ok, rtol, max_newton)
             ne += used
+            evals[bi, 1] = jacs
             if not ok and not failed[bi]:
                 failed[bi] = True
                 t_fail[bi] = t0
-        evals[bi] = ne
+        evals[bi, 0] = ne
         finite = True
         for i in range(n):
             e1[i] = be[i] + We[i] * r1[i]
@@ -509,6 +523,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, 
     trial = np.empty(n)
     r1[:] = rs
     used = 0
+    jacs = 0
 
     def residual(x, R_out, q_out):
         for i in range(n):
@@ -527,6 +542,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, 
     ok = False
     for it in range(max_newton + max_newton // 2):
         if stale:
+            jacs += 1
             _jacobian_inverse(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights,
                               sec, Ji)
         for i in range(n):
@@ -563,7 +579,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, 
         for j in range(n):
             fin = fin and math.isfinite(Ji[i, j])
     J_ok[bi] = fin
-    return ok, used
+    return ok, used, jacs
 
 
 if AVAILABLE:
@@ -582,6 +598,23 @@ def step(*args):
     eta = args[9]
     parallel = eta.shape[0] >= PARALLEL_MIN_BATCH and threading.current_thread() is threading.main_thread()
     return (step_parallel if parallel else step_serial)(*args)
+
+
+@_jit()
+def hub_jump(w0, a0, w1, a1, fA, fT, Ghat, eta, deta, failed, r0, r_prev):
+    """Add the jump of rho's hub terms from (psi', psi'') = (w0, a0) to (w1, a1) to r0 and r_prev
+    in place (integrator.Stepper.set_law(continuous=True)); failed samples are left alone."""
+    B, n = eta.shape
+    for bi in range(B):
+        if failed[bi]:
+            continue
+        dw2, da, dw = w1[bi] ** 2 - w0[bi] ** 2, a1[bi] - a0[bi], w1[bi] - w0[bi]
+        for i in range(n):
+            y = dw2 * (fA[bi, i] + eta[bi, i]) - da * fT[bi, i]
+            for j in range(n):
+                y += Ghat[bi, i, j] * (0.5 * da * eta[bi, j] + dw * deta[bi, j])
+            r0[bi, i] += y
+            r_prev[bi, i] += y
 
 
 # -- dense output of the low modes (dense.DenseOutput._dense_low) ----------------------------------

@@ -105,6 +105,12 @@ class Law(abc.ABC):
         shape = np.broadcast_shapes(t.shape, (self.batch_size,))
         return self._evaluate(np.broadcast_to(t, shape), side)
 
+    def rates(self, t: float, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """psi' [rad/s] and psi'' [rad/s^2], each (B,), at one time t [s] (the integrator's hot path:
+        `side` is not validated)."""
+        _, w, a = self._evaluate(np.full(self.batch_size, float(t)), side)
+        return w, a
+
     @abc.abstractmethod
     def _evaluate(self, t: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Kernel of `evaluate`; t already has the broadcast shape (..., B)."""
@@ -299,6 +305,9 @@ class ConstantAcceleration(Law):
         tau = t - self.t0
         return (self.psi0 + self.omega0 * tau + 0.5 * self.accel * tau**2, self.omega0 + self.accel * tau,
                 np.broadcast_to(self.accel, np.shape(tau)).copy())
+
+    def rates(self, t, side):
+        return self.omega0 + self.accel * (t - self.t0), self.accel.copy()
 
     def breakpoints(self):
         return np.empty((self.batch_size, 0))

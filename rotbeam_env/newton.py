@@ -63,6 +63,7 @@ class ChordNewton:
             stale &= ~ok
             if stale.any():
                 sub = np.flatnonzero(stale)
+                self.stats.jacobians += sub.size
                 Jinv[sub] = self._jacobian_inverse(idx[sub], (hub[0][sub], hub[1][sub]), w1[sub], q1[sub])
             dr = _mv(Jinv, R)
             # converged when the next correction is within the tolerance: it is then applied

@@ -336,3 +336,20 @@ def test_chained_hold_intervals_reproduce_eq38_in_the_integrator():
     out = np.concatenate(parts)
     v, v_ref = out[:, 0, 0], out_ref[:, 0, 0]
     assert np.abs(v - v_ref).max() <= 1e-9 * np.abs(v_ref).max()
+
+
+@pytest.mark.parametrize("name, params", [
+    ("eq38", {"A": [5.0, 2.0]}), ("eq39", {"psi0": [0.6, 0.3], "T0": [0.2, 0.15]}),
+    ("cycloidal", {"psi0": [0.6, 0.3], "T0": [0.2, 0.15]}), ("spinup", {"omega_s": [6.0, 1.0], "t_s": [15.0, 2.0]}),
+    ("constant", {"omega": [3.0, -1.0]}),
+    ("hold", {"psi0": [0.1, 0.0], "omega0": [2.0, -1.0], "accel": [0.5, 3.0], "t0": [0.0, 0.1]}),
+])
+def test_rates_equal_evaluate(name, params):
+    """The integrator's hot-path rates (psi', psi'') at one time equal evaluate's, on both sides."""
+    law = make_law(name, **params)
+    for t in (0.0, 0.1, 0.15, 0.2, 1.0, 2.0, 3.5):
+        for side in ("left", "right"):
+            _, w, a = law.evaluate(t, side=side)
+            w1, a1 = law.rates(t, side)
+            np.testing.assert_allclose(w1, w, rtol=1e-14, atol=1e-15)
+            np.testing.assert_allclose(a1, a, rtol=1e-14, atol=1e-15)
