@@ -79,7 +79,7 @@ class CompiledStep:
             d["omega"], d["c"], Eh, P0h, P2h, qh,
             d["fA"], d["fT"], d["Ghat"], d["Phi"], d["PhiT"], bool(self.model.nonlinear), bool(self.model.quartic),
             d["idx"], d["C"], d["consts"], d["weights"], d["per_sample"],
-            self.newton, self.failed, self.diverged, self.t_fail, self._Jinv, self._J_ok,
+            self.newton, self.failed, self.diverged, self.t_fail, self._LU, self._piv, self._LU_ok,
             st.max_slope, st.max_rotation, st.q_norm2_integral, self._q_end,
             eta1, deta1, r1, k_low, kappa, curved, evals, went,
         )

@@ -87,6 +87,9 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
         self.newton = np.zeros(B, bool)  # samples on Newton (they needed it in their last step)
         self._Jinv = np.full((B, n, n), np.nan)  # each sample's last inverse Newton Jacobian (chord method)
         self._J_ok = np.zeros(B, bool)
+        self._LU = np.full((B, n, n), np.nan)  # the compiled path's chord matrix, as LU factors
+        self._piv = np.zeros((B, n), np.int64)
+        self._LU_ok = np.zeros(B, bool)
         self.stats = Stats(max_slope=np.zeros(B), max_rotation=np.zeros(B), q_norm2_integral=np.zeros(B))
         self._cache: dict[tuple, Propagator] = {}
         self._dense_cache: dict[tuple, np.ndarray] = {}
@@ -139,7 +142,8 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
         self._g1[idx] = full
         for a in (self.eta, self.deta, self._shift, self._q_end):
             a[idx] = 0.0
-        self.failed[idx] = self.diverged[idx] = self.newton[idx] = self._J_ok[idx] = False
+        self.failed[idx] = self.diverged[idx] = self.newton[idx] = False
+        self.invalidate_jacobians(idx)
         self.t_fail[idx] = np.inf
         # at rest with the hub at rest: rho = 0 (no rotation terms, f_nl(0) = 0), nothing to extrapolate
         self._r0 = self._r0.copy()
@@ -155,6 +159,10 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
         self._dense_cache.clear()
         self._low_dense = None
         self._t_end = self._w_end = None
+
+    def invalidate_jacobians(self, idx) -> None:
+        """Forget the chord Jacobians of samples idx (their state jumped: a reset, an impulse)."""
+        self._J_ok[idx] = self._LU_ok[idx] = False
 
     def _stiffening(self) -> np.ndarray:
         return self._stiffening_of(self.model, self.system)

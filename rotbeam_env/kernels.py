@@ -185,43 +185,60 @@ def _norm_w(omega, bi, We, Wd, x):
     return math.sqrt(acc)
 
 
-# -- the Newton Jacobian (newton.ChordNewton._jacobian_inverse) ----------------------------------
+# -- the Newton Jacobian (newton.ChordNewton._jacobian_inverse), as LU factors -----------------------
 @_jit()
-def _invert(J, out):
-    """Gauss-Jordan with partial pivoting; out = J^-1, or NaN where a pivot is exactly zero."""
+def _lu(J, LU, piv):
+    """LU = P J by Doolittle with partial pivoting (row k swapped with piv[k]); NaN factors where a
+    pivot is exactly zero (singular), so that a solve gives NaN, as an inverse would."""
     n = J.shape[0]
-    A = J.copy()
-    for i in range(n):
-        for j in range(n):
-            out[i, j] = 1.0 if i == j else 0.0
-    for col in range(n):
-        piv, best = col, abs(A[col, col])
-        for i in range(col + 1, n):
-            if abs(A[i, col]) > best:
-                piv, best = i, abs(A[i, col])
+    LU[:, :] = J
+    for k in range(n):
+        p, best = k, abs(LU[k, k])
+        for i in range(k + 1, n):
+            if abs(LU[i, k]) > best:
+                p, best = i, abs(LU[i, k])
+        piv[k] = p
         if best == 0.0:
-            out[:, :] = np.nan
+            LU[:, :] = np.nan
             return
-        if piv != col:
+        if p != k:
             for j in range(n):
-                A[col, j], A[piv, j] = A[piv, j], A[col, j]
-                out[col, j], out[piv, j] = out[piv, j], out[col, j]
-        d = 1.0 / A[col, col]
-        for j in range(n):
-            A[col, j] *= d
-            out[col, j] *= d
-        for i in range(n):
-            if i != col:
-                fct = A[i, col]
-                if fct != 0.0:
-                    for j in range(n):
-                        A[i, j] -= fct * A[col, j]
-                        out[i, j] -= fct * out[col, j]
+                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
+        inv = 1.0 / LU[k, k]
+        for i in range(k + 1, n):
+            f = LU[i, k] * inv
+            LU[i, k] = f
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    LU[i, j] -= f * LU[k, j]
 
 
 @_jit()
-def _jacobian_inverse(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights, sec,
-                      out):
+def _lu_solve(LU, piv, b, x):
+    """x = J^-1 b from the factors of `_lu`."""
+    n = b.shape[0]
+    x[:] = b
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            x[k], x[p] = x[p], x[k]
+    for i in range(n):
+        y = x[i]
+        for j in range(i):
+            y -= LU[i, j] * x[j]
+        x[i] = y
+    for i in range(n - 1, -1, -1):
+        y = x[i]
+        for j in range(i + 1, n):
+            y -= LU[i, j] * x[j]
+        x[i] = y / LU[i, i]
+
+
+@_jit()
+def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights, sec,
+                 LU, piv):
+    """LU factors of the Newton Jacobian J = I - (d rho/d eta) W_eta - (d rho/d eta') W_eta' of sample bi
+    at q (newton.ChordNewton._jacobian_inverse, which forms the inverse instead)."""
     n = We.shape[0]
     D = np.empty((n, n))
     for i in range(n):
@@ -263,17 +280,13 @@ def _jacobian_inverse(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, 
                 if x != 0.0:
                     for col in range(n):
                         KP[i, col] += x * Phi[bi, j, col]
-        for i in range(n):
-            for j in range(nf):
-                x = Phi[bi, j, i]
-                for col in range(n):
-                    D[i, col] -= x * KP[j, col]
+        D -= np.dot(PhiT[bi], KP)
     J = np.empty((n, n))
     for i in range(n):
         for j in range(n):
             J[i, j] = -D[i, j] * We[j] - w * Ghat[bi, i, j] * Wd[j]
         J[i, i] += 1.0
-    _invert(J, out)
+    _lu(J, LU, piv)
 
 
 # -- propagators of one mode (propagator.propagate_stiffness) -----------------------------------
@@ -359,7 +372,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
           eta, deta, r0, r_prev, tau_prev, has_prev, shift, g1,
           omega, c, Eh, P0h, P2h, qh,
           fA, fT, Ghat, Phi, PhiT, nonlinear, quartic, idx, C, consts, weights, per_sample,
-          newton, failed, diverged, t_fail, Jinv, J_ok,
+          newton, failed, diverged, t_fail, LU, piv, J_ok,
           max_slope, max_rot, qn2, q_end,
           eta1_out, deta1_out, r1_out, k_low_out, kappa_out, curved_out, evals, went_newton):
     """Advance every sample by tau from t0 (integrator.Stepper._substep with all samples on one
@@ -452,7 +465,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
         newton[bi] = not converged
         if not converged:
             ok, used, jacs = _newton(bi, w1[bi], a1[bi], be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, shift,
-                               nonlinear, quartic, idx, C, consts, weights, sec, Jinv, J_ok, rtol, max_newton)
+                               nonlinear, quartic, idx, C, consts, weights, sec, LU, piv, J_ok, rtol, max_newton)
             ne += used
             evals[bi, 1] = jacs
             if not ok and not failed[bi]:
@@ -505,8 +518,9 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
 
 
 def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C,
-            consts, weights, sec, Jinv, J_ok, rtol, max_newton):
-    """newton.ChordNewton._newton for one sample, from the predictor rs; r1 is overwritten."""
+            consts, weights, sec, LU, piv, J_ok, rtol, max_newton):
+    """newton.ChordNewton._newton for one sample, from the predictor rs; r1 is overwritten. The
+    chord matrix is kept as LU factors (LU, piv) rather than an inverse: a third of the work."""
     n = be.shape[0]
     nf = Phi.shape[1]
     r = np.empty(n)
@@ -537,19 +551,15 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, 
 
     nR, scale = residual(r1, R, q)
     used += 1
-    Ji = Jinv[bi]
+    LUb, pv = LU[bi], piv[bi]
     stale = not J_ok[bi]
     ok = False
     for it in range(max_newton + max_newton // 2):
         if stale:
             jacs += 1
-            _jacobian_inverse(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights,
-                              sec, Ji)
-        for i in range(n):
-            y = 0.0
-            for j in range(n):
-                y += Ji[i, j] * R[j]
-            dr[i] = y
+            _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights,
+                         sec, LUb, pv)
+        _lu_solve(LUb, pv, R, dr)
         err = _norm_w(omega, bi, We, Wd, dr)
         if math.isfinite(err) and err <= rtol * (scale + _norm_w(omega, bi, We, Wd, r1)):
             for i in range(n):
@@ -577,7 +587,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, 
     fin = True
     for i in range(n):
         for j in range(n):
-            fin = fin and math.isfinite(Ji[i, j])
+            fin = fin and math.isfinite(LUb[i, j])
     J_ok[bi] = fin
     return ok, used, jacs
 

@@ -143,7 +143,7 @@ class Plant:
         st = self.stepper
         tip = self.model.tip_v
         st.deta[idx] = st.deta[idx] + st.system.Phi[idx, tip, :] * np.asarray(J, float)[:, None]
-        st._J_ok[idx] = False
+        st.invalidate_jacobians(idx)
 
     def q(self) -> np.ndarray:
         """Free dofs (B, n) [m, rad] of the current state."""
