@@ -35,9 +35,16 @@ class CompiledStep:
                                (k.EA, k.EI, k.EI4, k.GA, k.GI)], -1)
             self._kdata = dict(
                 omega=_c(s.omega), c=_c(s.c), fA=_c(s.fA), fT=_c(s.fT), Ghat=_c(s.Ghat), Phi=_c(s.Phi),
-                PhiT=_c(s.PhiT), idx=idx, C=C, consts=_c(consts), weights=_c(m.point_weights),
-                per_sample=m.S > 1 and m.S == self.B,
+                idx=idx, C=C, consts=_c(consts), weights=_c(m.point_weights),
+                per_sample=m.S > 1 and m.S == self.B, nonlinear=bool(m.nonlinear), quartic=bool(m.quartic),
+                too_far=10.0 * m.length,
             )
+            # the state the kernel updates in place, contiguous from here on
+            st = self.stats
+            for name in ("max_slope", "max_rotation", "q_norm2_integral"):
+                setattr(st, name, _c(getattr(st, name)))
+            for name in ("eta", "deta", "_r0", "_r_prev", "_shift", "_q_end", "_g1", "_tau_prev"):
+                setattr(self, name, _c(getattr(self, name)))
         return self._kdata
 
     def _kernel_propagators(self, tau: float):
@@ -53,52 +60,58 @@ class CompiledStep:
         return self._cache[key]
 
     def _compiled_substep(self, t0: np.ndarray, t1: np.ndarray, tau: float) -> Step:
-        """_substep for every sample from t0[0] over tau > 0, in one compiled call."""
+        """_substep for every sample from t0[0] over tau > 0, in one compiled call.
+
+        The state arrays are C-contiguous by construction (the kernel and the numpy path both
+        make new contiguous arrays; resets write in place), so they are passed as they are."""
         d = self._kernel_data()
         Eh, P0h, P2h, qh = self._kernel_propagators(tau)
         w1, a1 = self._hub(float(t1[0]), "left")
-        same = self._w_end is not None and np.array_equal(self._t_end, t0)
+        same = self._w_end is not None and self._t_end[0] == t0[0]
         w0 = self._w_end if same else self._hub(float(t0[0]), "right")[0]
         self._t_end, self._w_end = t1, w1
-        B, n, k = self.B, self.n, self.k
+        B, n = self.B, self.n
         st = self.stats
-        for name in ("max_slope", "max_rotation", "q_norm2_integral"):
-            setattr(st, name, _c(getattr(st, name)))
-        for name in ("_r_prev", "_shift", "_q_end"):
-            setattr(self, name, _c(getattr(self, name)))
         eta0, deta0 = self.eta, self.deta
-        r0 = _c(self._r0).copy()
-        eta1, deta1, r1 = np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
-        k_low, kappa = np.empty((B, k)), np.empty((B, n))
-        curved, went = np.empty(B, bool), np.empty(B, bool)
-        evals = np.zeros((B, 2), np.int64)
-        kernels.step(
-            float(tau), float(t0[0]), _c(w0), _c(w1), _c(a1), float(self.rtol), int(self.max_fixed_point),
-            int(self.max_newton), 10.0 * self.model.length,
-            _c(eta0), _c(deta0), r0, self._r_prev, self._tau_prev, self._has_prev, self._shift, _c(self._g1),
-            d["omega"], d["c"], Eh, P0h, P2h, qh,
-            d["fA"], d["fT"], d["Ghat"], d["Phi"], d["PhiT"], bool(self.model.nonlinear), bool(self.model.quartic),
-            d["idx"], d["C"], d["consts"], d["weights"], d["per_sample"],
+        r0 = self._r0.copy()
+        eta1, deta1, r1, kappa = np.empty((B, n)), np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
+        k_low = np.empty((B, self.k))
+        flags = np.empty((B, 2), bool)  # curved, went to Newton
+        counts = np.zeros((B, 2), np.int64)  # rho evaluations, Jacobians
+        (kernels.step_serial if B < kernels.PARALLEL_MIN_BATCH else kernels.step)(
+            tau, float(t0[0]), w0, w1, a1, self.rtol, self.max_fixed_point, self.max_newton, d["too_far"],
+            eta0, deta0, r0, self._r_prev, self._tau_prev, self._has_prev, self._shift, self._g1,
+            d["omega"], d["c"], Eh, P0h, P2h, qh, d["fA"], d["fT"], d["Ghat"], d["Phi"],
+            d["nonlinear"], d["quartic"], d["idx"], d["C"], d["consts"], d["weights"], d["per_sample"],
             self.newton, self.failed, self.diverged, self.t_fail, self._LU, self._piv, self._LU_ok,
             st.max_slope, st.max_rotation, st.q_norm2_integral, self._q_end,
-            eta1, deta1, r1, k_low, kappa, curved, evals, went,
+            eta1, deta1, r1, k_low, kappa, flags, counts,
         )
         self.eta, self.deta, self._r0 = eta1, deta1, r1
         self._low_dense = None
-        st.evaluations += int(evals[:, 0].max(initial=0))  # as the batched numpy path counts them
-        st.jacobians += int(evals[:, 1].sum())
-        st.newton_samples += int(went.sum())
+        if B == 1:
+            st.evaluations += int(counts[0, 0])
+            st.jacobians += int(counts[0, 1])
+            st.newton_samples += int(flags[0, 1])
+        else:
+            st.evaluations += int(counts[:, 0].max())  # as the batched numpy path counts them
+            st.jacobians += int(counts[:, 1].sum())
+            st.newton_samples += int(flags[:, 1].sum())
         st.substeps += 1
-        return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if curved.any() else None)
+        return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if flags[:, 0].any() else None)
 
     def _compiled_jump(self, w0, a0, w1, a1) -> None:
         """rho(t+) - rho(t-) of the hub terms added to rho and its past value (set_law(continuous))."""
         d = self._kernel_data()
-        self._r0, self._r_prev = _c(self._r0).copy(), _c(self._r_prev).copy()
-        kernels.hub_jump(_c(w0), _c(a0), _c(w1), _c(a1), d["fA"], d["fT"], d["Ghat"], _c(self.eta), _c(self.deta),
-                         self.failed, self._r0, self._r_prev)
+        # in place: the last Step's r1 (this r0) has served its dense output already
+        kernels.hub_jump(w0, a0, w1, a1, d["fA"], d["fT"], d["Ghat"], self.eta, self.deta, self.failed, self._r0,
+                         self._r_prev)
 
-    def _compiled_dense_low(self, st: Step, offsets: np.ndarray) -> np.ndarray:
+    def _compiled_dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
+        """dense.DenseOutput._dense_uniform in one compiled call, (m, B, n_p)."""
+        offsets = tuple(np.round(times - st.t0[0], 12))
+        W = self._dense_weights(offsets)
+        Wk = None if st.kappa is None else self._dense_curvature_weights(offsets)
         d = self._kernel_data()
-        return kernels.dense_low(_c(st.k_low), d["c"], _c(offsets), self.h, _c(st.eta0), _c(st.deta0), _c(st.r0),
-                                 _c(st.r1), _c(self._P), np.ascontiguousarray(self._vel))
+        return kernels.dense_uniform(W, Wk, st.eta0, st.deta0, st.r0, st.r1, st.kappa, st.k_low, d["c"],
+                                     np.array(offsets), self.h, self._P, self._vel)

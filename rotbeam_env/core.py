@@ -142,10 +142,11 @@ class Core:
         bad = failed | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > cfg.limits.max_deflection * cfg.plant.beam.length)
         newly = bad & ~self.diverged
         self.diverged |= bad
-        self.signals = np.where(self.diverged[:, None], _finite(self.signals), end)
+        # finite by construction: a non-finite end state means divergence, which keeps the last signals
+        self.signals = np.where(self.diverged[:, None], self.signals, end)
         self._accumulate(rec, t_rec)
         r = rewards.reward(
-            cfg.reward, dt / self.T_s, tip_v=_finite(self.signals[:, 0]) / self.v_s,
+            cfg.reward, dt / self.T_s, tip_v=self.signals[:, 0] / self.v_s,
             angle_error=(self.target - self.plant.psi) / self.psi_s, rate_=self.plant.omega / self.rate_s,
             action=action, after=self.t > self.T0 + 1e-9, diverged=newly,
             last=self.t >= cfg.max_episode_steps * dt - 1e-9,
@@ -154,24 +155,26 @@ class Core:
 
     def _accumulate(self, rec: np.ndarray, t_rec: np.ndarray) -> None:
         """Running metrics from the recorded instants of the interval (m, B)."""
-        v = _finite(rec[..., 0])
-        eps = _finite(rec[..., 2])
-        during = t_rec <= self.T0[None, :] + 1e-9
-        settling = (t_rec > self.T0[None, :] + 1e-9) & (t_rec <= self.T0[None, :] + self.cfg.settle + 1e-9)
+        av = np.abs(_finite(rec[..., 0]))
+        ae = np.abs(_finite(rec[..., 2]))
+        T0 = self.T0[None, :] + 1e-9
+        during = t_rec <= T0
+        settling = ~during & (t_rec <= T0 + self.cfg.settle)
+        sv = av * settling  # (|v| >= 0 and finite: the product masks like np.where)
         m = self.m
-        m["peak_tip"] = np.maximum(m["peak_tip"], np.where(during, np.abs(v), 0.0).max(0))
-        m["peak_strain"] = np.maximum(m["peak_strain"], np.where(during, np.abs(eps), 0.0).max(0))
-        m["res_sq"] += np.where(settling, v**2, 0.0).sum(0)
+        m["peak_tip"] = np.maximum(m["peak_tip"], (av * during).max(0))
+        m["peak_strain"] = np.maximum(m["peak_strain"], (ae * during).max(0))
+        m["res_sq"] += (sv * sv).sum(0)
         m["res_time"] += settling.sum(0)
-        m["res_peak"] = np.maximum(m["res_peak"], np.where(settling, np.abs(v), 0.0).max(0))
-        m["max_abs"] = np.maximum(m["max_abs"], np.abs(v).max(0))
+        m["res_peak"] = np.maximum(m["res_peak"], sv.max(0))
+        m["max_abs"] = np.maximum(m["max_abs"], av.max(0))
 
     # -- outputs ---------------------------------------------------------------------------------------
     def observe(self, rngs, idx=None) -> np.ndarray:
         """Observations (B, obs_size) (or of the episodes idx), float32, scaled to order one, with the
         configured sensor noise drawn from each episode's generator."""
         idx = np.arange(self.B) if idx is None else np.asarray(idx, int)
-        sig = _finite(self.signals)
+        sig = self.signals  # finite (step)
         obs = np.empty((self.B, self.obs_size))
         obs[:, 0] = (self.target - self.plant.psi) / self.psi_s
         obs[:, 1] = self.plant.omega / self.rate_s
@@ -205,15 +208,18 @@ class Core:
             "peak_root_strain": m["peak_strain"].copy(),
         }
 
-    def info(self) -> dict[str, np.ndarray]:
-        """Per-episode information, each (B,): parameters, flags, physical signals, running metrics."""
+    def info(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """Per-episode information, each (B,): parameters, flags, physical signals, running metrics
+        (`copy=False`: views of the live arrays, for a caller that converts them at once)."""
         L = self.cfg.plant.beam.length
-        out = {k: self.params[k].copy() for k in self.params}
+        out = dict(self.params)
         out.update(
-            t=self.t.copy(), psi=self.plant.psi.copy(), psi_dot=self.plant.omega.copy(), target=self.target.copy(),
-            T0=self.T0.copy(), tip_v=self.signals[:, 0].copy(), tip_v_dot=self.signals[:, 1].copy(),
-            root_strain=self.signals[:, 2].copy(), diverged=self.diverged.copy(),
-            valid=(self.m["max_abs"] <= self.cfg.limits.valid_deflection * L) & ~self.diverged,
+            t=self.t, psi=self.plant.psi, psi_dot=self.plant.omega, target=self.target, T0=self.T0,
+            tip_v=self.signals[:, 0], tip_v_dot=self.signals[:, 1], root_strain=self.signals[:, 2],
+            diverged=self.diverged,
         )
+        if copy:
+            out = {k: v.copy() for k, v in out.items()}
+        out["valid"] = (self.m["max_abs"] <= self.cfg.limits.valid_deflection * L) & ~self.diverged
         out.update(self.metrics())
         return out

@@ -82,8 +82,6 @@ class DenseOutput:
         """
         k = self.k
         p = self._low_dense
-        if p is None and self._compiled:
-            return self._compiled_dense_low(st, offsets)
         if p is None or p.E00.shape[0] != len(offsets):
             shape = (len(offsets),) + st.k_low.shape  # (m, B, k)
             p = propagate_stiffness(np.broadcast_to(st.k_low, shape), np.broadcast_to(self.system.c[:, :k], shape),
@@ -98,6 +96,8 @@ class DenseOutput:
 
     def _dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
         """All outputs of a uniform step (every sample from the same t0 over h), (m, B, n_p)."""
+        if self._compiled and self._low_dense is None:
+            return self._compiled_dense_uniform(st, times)
         offsets = tuple(np.round(times - st.t0[0], 12))
         low = self._dense_low(st, np.array(offsets))
         x = np.concatenate([st.eta0, st.deta0, st.r0, st.r1 - st.r0], -1)

@@ -1,6 +1,8 @@
 """The Gymnasium environment: rest-to-rest positioning of the hub of a flexible rotating beam."""
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +27,10 @@ def resolve_config(config: EnvConfig | str | Path | dict | None, default: str) -
 
 def check_action(action, batch: int | None, space: spaces.Box) -> np.ndarray:
     """Validate an action (shape (1,) or, batched, (B, 1)); finite values outside [-1, 1] are clipped."""
+    if batch is None and type(action) is np.ndarray and action.shape == (1,):  # the common case, cheaply
+        x = float(action[0])
+        if math.isfinite(x):
+            return np.array([min(max(x, -1.0), 1.0)])
     a = np.asarray(action, dtype=float)
     want = space.shape if batch is None else (batch,) + space.shape
     if a.shape != want and not (batch is None and a.shape == ()) and not (batch is not None and a.shape == (batch,)):
@@ -153,7 +159,7 @@ class RotbeamEnv(gym.Env):
         return obs, float(reward[0]), bool(terminated[0]), False, self._info()
 
     def _info(self) -> dict:
-        return {k: (bool(v[0]) if v.dtype == bool else float(v[0])) for k, v in self.core.info().items()}
+        return {k: (bool(v[0]) if v.dtype == bool else float(v[0])) for k, v in self.core.info(copy=False).items()}
 
     def metrics(self) -> dict[str, float]:
         """The episode's reward-independent metrics so far (product.md)."""

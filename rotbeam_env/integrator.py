@@ -150,7 +150,9 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
         self._r_prev = self._r_prev.copy()
         self._r0[idx] = self._r_prev[idx] = 0.0
         self._has_prev[idx] = False
-        self._hub_end[0][idx] = self._hub_end[1][idx] = 0.0
+        w_end, a_end = (np.array(x, float) for x in self._hub_end)
+        w_end[idx] = a_end[idx] = 0.0
+        self._hub_end = (w_end, a_end)
         st = self.stats
         for name in ("max_slope", "max_rotation", "q_norm2_integral"):
             getattr(st, name)[idx] = 0.0
@@ -217,6 +219,9 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
             s = self.system
             if self._compiled:
                 self._compiled_jump(w0, a0, w1, a1)
+                self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
+                self._t_end, self._w_end = np.full(self.B, float(self.t)), w1  # psi' is continuous here
+                return
             else:
                 dw2, da, dw = (w1**2 - w0**2)[:, None], (a1 - a0)[:, None], (w1 - w0)[:, None]
                 jump = dw2 * (s.fA + self.eta) - da * s.fT + _mv(s.Ghat, 0.5 * da * self.eta + dw * self.deta)
@@ -451,15 +456,18 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
                 # no breakpoint in this step for any sample: one substep of all (the common case)
                 end = np.full(self.B, T1)
                 uniform = abs(T1 - self.t - self.h) <= eps
-                offsets = np.round(out_times[ks] - self.t, 12) if (uniform and ks.size) else None
-                st = self._substep(cur, end, offsets)
+                if self._compiled and T1 > self.t:
+                    st = self._compiled_substep(cur, end, T1 - self.t)
+                else:
+                    offsets = np.round(out_times[ks] - self.t, 12) if (uniform and ks.size) else None
+                    st = self._substep(cur, end, offsets)
                 if ks.size and uniform:
-                    out[ks] = self._dense_uniform(st, out_times[ks])
+                    out[k_next:k_end] = self._dense_uniform(st, out_times[k_next:k_end])
                 else:
                     for k in ks:
                         out[k] = self._dense(st, out_times[k])
-                cur = end
-            while np.any(cur < T1 - eps):
+                cur = None
+            while cur is not None and np.any(cur < T1 - eps):
                 later = np.where(bps > cur[:, None] + eps, bps, np.inf).min(-1, initial=np.inf)
                 # a breakpoint within eps of the step end becomes the step end, exactly, so
                 # that the one-sided law values there are the right ones
@@ -492,5 +500,6 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
             self.stats.steps += 1
             if callback is not None:
                 callback(self)
-        self._hub_end = tuple(np.array(v, float) for v in self._hub(self.t, "left"))
+        w, a = self._hub(self.t, "left")
+        self._hub_end = (w, a) if self._compiled else (np.array(w, float), np.array(a, float))
         return out

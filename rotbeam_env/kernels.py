@@ -129,7 +129,7 @@ def _point_strains(p, sec, q, idx, C, s):
 
 # -- rho (integrator.Stepper.rho) for one sample -------------------------------------------------
 @_jit()
-def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights,
+def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights,
          sec, r, q, f, s, g):
     """r = rho of sample bi at (eta, eta') under psi' = w, psi'' = acc; q = Phi eta (scratch f, s, g)."""
     n = eta.shape[0]
@@ -159,11 +159,10 @@ def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, PhiT, shift, nonlinear, quart
                 for a in range(4):
                     y += C[sec, p, a, j] * g[a]
                 f[idx[p, j]] += weights[p] * y
-        for i in range(n):
-            y = 0.0
-            for j in range(f.shape[0]):
-                y += PhiT[bi, i, j] * f[j]
-            r[i] -= y
+        for j in range(f.shape[0]):  # r -= Phi^T f, row by row of Phi (no stored transpose: memory)
+            fj = f[j]
+            for i in range(n):
+                r[i] -= Phi[bi, j, i] * fj
     for i in range(shift.shape[1]):
         r[i] += shift[bi, i] * eta[i]
 
@@ -235,7 +234,7 @@ def _lu_solve(LU, piv, b, x):
 
 
 @_jit()
-def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights, sec,
+def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, sec,
                  LU, piv):
     """LU factors of the Newton Jacobian J = I - (d rho/d eta) W_eta - (d rho/d eta') W_eta' of sample bi
     at q (newton.ChordNewton._jacobian_inverse, which forms the inverse instead)."""
@@ -280,7 +279,7 @@ def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, quart
                 if x != 0.0:
                     for col in range(n):
                         KP[i, col] += x * Phi[bi, j, col]
-        D -= np.dot(PhiT[bi], KP)
+        D -= np.dot(Phi[bi].T, KP)
     J = np.empty((n, n))
     for i in range(n):
         for j in range(n):
@@ -371,14 +370,14 @@ def _curvature_mode(pe, k, c, omega, t, h, out2):
 def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
           eta, deta, r0, r_prev, tau_prev, has_prev, shift, g1,
           omega, c, Eh, P0h, P2h, qh,
-          fA, fT, Ghat, Phi, PhiT, nonlinear, quartic, idx, C, consts, weights, per_sample,
+          fA, fT, Ghat, Phi, nonlinear, quartic, idx, C, consts, weights, per_sample,
           newton, failed, diverged, t_fail, LU, piv, J_ok,
           max_slope, max_rot, qn2, q_end,
-          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, curved_out, evals, went_newton):
+          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, flags, evals):
     """Advance every sample by tau from t0 (integrator.Stepper._substep with all samples on one
     step; see there for the method). State arrays are updated in place; r0 (a copy) becomes the
-    step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n), curved (B,),
-    per-sample counts (rho evaluations, Jacobians) (B, 2) and Newton flags."""
+    step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n), flags (B, 2)
+    (curvature term used, Newton needed) and counts (B, 2) (rho evaluations, Jacobians)."""
     B, n = eta.shape
     k = shift.shape[1]
     nf = Phi.shape[1]
@@ -407,7 +406,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
             shift[bi, j] = new
             k_low_out[bi, j] = omega[bi, j] ** 2 + new
         curved = has_prev[bi] and abs(tau - tau_prev[bi]) <= 1e-12 * max(tau, 1e-300)
-        curved_out[bi] = curved
+        flags[bi, 0] = curved
         slope = tau / tau_prev[bi] if has_prev[bi] else 0.0
         for i in range(n):
             if i < k:
@@ -445,7 +444,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
                 for i in range(n):
                     e1[i] = be[i] + We[i] * r1[i]
                     d1[i] = bd[i] + Wd[i] * r1[i]
-                _rho(bi, w1[bi], a1[bi], e1, d1, fA, fT, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts,
+                _rho(bi, w1[bi], a1[bi], e1, d1, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts,
                      weights, sec, r, q, f, s, g)
                 ne += 1
                 acc = 0.0
@@ -461,10 +460,10 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
                     converged = True
                     break
                 err_prev = err
-        went_newton[bi] = not converged
+        flags[bi, 1] = not converged
         newton[bi] = not converged
         if not converged:
-            ok, used, jacs = _newton(bi, w1[bi], a1[bi], be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, shift,
+            ok, used, jacs = _newton(bi, w1[bi], a1[bi], be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
                                nonlinear, quartic, idx, C, consts, weights, sec, LU, piv, J_ok, rtol, max_newton)
             ne += used
             evals[bi, 1] = jacs
@@ -517,7 +516,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
                 t_fail[bi] = t0
 
 
-def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C,
+def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C,
             consts, weights, sec, LU, piv, J_ok, rtol, max_newton):
     """newton.ChordNewton._newton for one sample, from the predictor rs; r1 is overwritten. The
     chord matrix is kept as LU factors (LU, piv) rather than an inverse: a third of the work."""
@@ -543,7 +542,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, 
         for i in range(n):
             e1[i] = be[i] + We[i] * x[i]
             d1[i] = bd[i] + Wd[i] * x[i]
-        _rho(bi, w, acc, e1, d1, fA, fT, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights, sec, r,
+        _rho(bi, w, acc, e1, d1, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, sec, r,
              q_out, f, s, g)
         for i in range(n):
             R_out[i] = x[i] - r[i]
@@ -557,7 +556,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, PhiT, 
     for it in range(max_newton + max_newton // 2):
         if stale:
             jacs += 1
-            _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, PhiT, shift, nonlinear, quartic, idx, C, consts, weights,
+            _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights,
                          sec, LUb, pv)
         _lu_solve(LUb, pv, R, dr)
         err = _norm_w(omega, bi, We, Wd, dr)
@@ -605,7 +604,7 @@ def step(*args):
     (workqueue) threading layer must not be entered by two threads at once, and a caller that
     runs its own threads (simulate's chunks, a threaded dask worker) parallelises already; the
     serial variant releases the GIL for them."""
-    eta = args[9]
+    eta = args[9]  # (B, n)
     parallel = eta.shape[0] >= PARALLEL_MIN_BATCH and threading.current_thread() is threading.main_thread()
     return (step_parallel if parallel else step_serial)(*args)
 
@@ -627,18 +626,24 @@ def hub_jump(w0, a0, w1, a1, fA, fT, Ghat, eta, deta, failed, r0, r_prev):
             r_prev[bi, i] += y
 
 
-# -- dense output of the low modes (dense.DenseOutput._dense_low) ----------------------------------
+# -- dense output of a uniform step (dense.DenseOutput._dense_uniform) ------------------------------
 @_jit()
-def _dense_low_kernel(k_low, c, offsets, h, eta0, deta0, r0, r1, P, vel, out):
-    """Low-mode probe contributions at `offsets` (m,) of a uniform step h, into out (m, B, n_p)."""
+def _dense_uniform_kernel(W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel, out):
+    """Probe values at `offsets` (m,) of a uniform step h into out (m, B, n_p): the cached weights W
+    (B, m n_p, 4 n) of (eta0, eta0', r0, r1 - r0) on the modes above k, the curvature weights Wk
+    (B, m n_p, n) of kappa, and the k re-linearised low modes from their own propagators."""
     B, k = k_low.shape
+    n = eta0.shape[1]
     n_p = P.shape[1]
     pm = np.empty(8)
     xe = np.empty(k)
     xd = np.empty(k)
-    for o in range(offsets.shape[0]):
-        t = offsets[o]
-        for bi in range(B):
+    x = np.empty(4 * n)
+    for bi in range(B):
+        for i in range(n):
+            x[i], x[n + i], x[2 * n + i], x[3 * n + i] = eta0[bi, i], deta0[bi, i], r0[bi, i], r1[bi, i] - r0[bi, i]
+        for o in range(offsets.shape[0]):
+            t = offsets[o]
             for j in range(k):
                 _propagate_mode(k_low[bi, j], c[bi, j], t, pm)
                 ramp_e, ramp_d = t * pm[4] - pm[6], t * pm[5] - pm[7]
@@ -646,14 +651,24 @@ def _dense_low_kernel(k_low, c, offsets, h, eta0, deta0, r0, r1, P, vel, out):
                 xe[j] = pm[0] * eta0[bi, j] + pm[1] * deta0[bi, j] + pm[4] * r0[bi, j] + ramp_e * dr
                 xd[j] = pm[2] * eta0[bi, j] + pm[3] * deta0[bi, j] + pm[5] * r0[bi, j] + ramp_d * dr
             for p in range(n_p):
+                row = o * n_p + p
                 y = 0.0
+                for j in range(4 * n):
+                    y += W[bi, row, j] * x[j]
+                if has_kappa:
+                    for j in range(n):
+                        y += Wk[bi, row, j] * kappa[bi, j]
                 for j in range(k):
                     y += P[bi, p, j] * (xd[j] if vel[p] else xe[j])
                 out[o, bi, p] = y
 
 
-def dense_low(k_low, c, offsets, h, eta0, deta0, r0, r1, P, vel) -> np.ndarray:
-    """Low-mode probe contributions, (m, B, n_p) (as dense.DenseOutput._dense_low)."""
+def dense_uniform(W, Wk, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel) -> np.ndarray:
+    """All outputs of a uniform step, (m, B, n_p) (as dense.DenseOutput._dense_uniform); Wk, kappa
+    None when no sample carries the curvature term."""
     out = np.empty((offsets.shape[0], k_low.shape[0], P.shape[1]))
-    _dense_low_kernel(k_low, c, offsets, float(h), eta0, deta0, r0, r1, P, vel, out)
+    has = kappa is not None
+    if not has:
+        Wk, kappa = np.zeros((1, 1, 1)), np.zeros((1, 1))
+    _dense_uniform_kernel(W, Wk, has, eta0, deta0, r0, r1, kappa, k_low, c, offsets, float(h), P, vel, out)
     return out

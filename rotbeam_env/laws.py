@@ -109,7 +109,7 @@ class Law(abc.ABC):
         """psi' [rad/s] and psi'' [rad/s^2], each (B,), at one time t [s] (the integrator's hot path:
         `side` is not validated)."""
         _, w, a = self._evaluate(np.full(self.batch_size, float(t)), side)
-        return w, a
+        return np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(a, dtype=float)
 
     @abc.abstractmethod
     def _evaluate(self, t: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
