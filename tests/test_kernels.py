@@ -143,3 +143,28 @@ def test_vector_env_with_per_sample_sections_equals_numpy(monkeypatch):
     (o_ref, q_ref), (o_new, q_new) = _both(monkeypatch, run)
     assert rel_max(q_new, q_ref) < 1e-9
     np.testing.assert_allclose(o_new, o_ref, rtol=1e-5, atol=1e-6)
+
+
+VARIANTS = {
+    # id: (config file, overrides, law, t_end [s]): the model branches the kernels specialise on
+    "cubic_strain": (None, ["beam.elements=5", "model.strain=cubic"], ("eq39", {"psi0": 1.5, "T0": 0.15}), 0.2),
+    "linear_undamped": (None, ["beam.elements=5", "model.nonlinear=false", "damping.zeta=[0,0]"],
+                        ("eq38", {"A": 5.0}), 0.1),
+    # Euler-Bernoulli direct section, rigid hub, undamped, spin-up: EI4 = GI = 0, shear terms off
+    "kane_euler_bernoulli_rigid_hub": (KANE, ["beam.elements=6"], ("spinup", {"omega_s": 1.5, "t_s": 4.0}), 4.0),
+    "kane_with_EI4_GI": (KANE, ["beam.elements=6", "section.EI4=5e3", "section.GI=2e2"],
+                         ("spinup", {"omega_s": 1.5, "t_s": 4.0}), 4.0),
+}
+
+
+@pytest.mark.parametrize("path, overrides, law, t_end", VARIANTS.values(), ids=VARIANTS.keys())
+def test_model_variants_equal_numpy(monkeypatch, path, overrides, law, t_end):
+    config = load_config(path, overrides)
+    name, params = law
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref, new = _both(monkeypatch, lambda: simulate.simulate(config, make_law(name, **params), t_end, 0.01))
+    assert not ref.failed.any()
+    for probe in ("tip_v", "tip_u", "tip_v_dot"):
+        assert rel_max(getattr(new, probe), getattr(ref, probe)) < 1e-9, probe
+    assert new.meta["evaluations"] == ref.meta["evaluations"]
