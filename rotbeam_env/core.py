@@ -6,7 +6,6 @@ passed in (the env's np_random).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

@@ -36,12 +36,14 @@ from typing import Callable
 
 import numpy as np
 
+from .compiled import CompiledStep
+from .dense import DenseOutput, Step, _mv
 from .modal import ModalSystem, modal_system  # noqa: F401  (re-exported)
 from .model import BeamModel, internal_force, strains, tangent
-from .dense import DenseOutput, Step, _mv
-from .compiled import CompiledStep
 from .newton import ChordNewton
-from .propagator import Propagator, curvature_response, propagate, propagate_stiffness
+from .propagator import Propagator, propagate_stiffness
+from .samples import SampleReset
+from .step_propagators import StepPropagators
 
 
 @dataclass
@@ -57,7 +59,7 @@ class Stats:
 
 
 @dataclass
-class Stepper(DenseOutput, ChordNewton, CompiledStep):
+class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledStep):
     """Advances B samples of Eq. 28 under a hub law; the state is (eta, eta') in the modal basis.
 
     `h` step [s]; `rtol` tolerance of the end-of-step solve (relative, modal energy norm);
@@ -120,51 +122,6 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
         rows = [r if r.ndim == 1 or idx is None else r[idx] for r in rows]
         R = np.stack([np.broadcast_to(r, (Phi.shape[0], self.n)) for r in rows], axis=1) if rows else np.zeros((Phi.shape[0], 0, self.n))
         return np.einsum("bpi,bim->bpm", R, Phi)
-
-    def reset_samples(self, idx, system: ModalSystem, model: BeamModel | None = None) -> None:
-        """Replace samples idx by new plants at rest (`system` of len(idx) samples; `model` their
-        sections when the model varies per sample): the batch of a vector environment's resets."""
-        idx = np.asarray(idx, int)
-        for mine, new in zip(self.system, system):
-            mine[idx] = new
-        if model is not None:
-            if self.model.S != self.B:
-                raise ValueError(f"reset_samples: a per-sample model needs a Stepper model with S = B = {self.B} sections")
-            for name in ("M", "K0", "G", "rhoA", "strain_map"):
-                getattr(self.model, name)[idx] = getattr(model, name)
-            for mine, new in zip(self.model.loads, model.loads):
-                mine[idx] = new
-            k, k_new = self.model.constants, model.constants
-            for name in ("EA", "EI", "EI4", "GA", "GI"):
-                getattr(k, name)[idx] = getattr(k_new, name)
-        self._P[idx] = self._modal_probes(system.Phi, idx)
-        full = self._stiffening_of(self.model.take(idx), system)[:, : self.k] - 1.0
-        self._g1[idx] = full
-        for a in (self.eta, self.deta, self._shift, self._q_end):
-            a[idx] = 0.0
-        self.failed[idx] = self.diverged[idx] = self.newton[idx] = False
-        self.invalidate_jacobians(idx)
-        self.t_fail[idx] = np.inf
-        # at rest with the hub at rest: rho = 0 (no rotation terms, f_nl(0) = 0), nothing to extrapolate
-        self._r0 = self._r0.copy()
-        self._r_prev = self._r_prev.copy()
-        self._r0[idx] = self._r_prev[idx] = 0.0
-        self._has_prev[idx] = False
-        w_end, a_end = (np.array(x, float) for x in self._hub_end)
-        w_end[idx] = a_end[idx] = 0.0
-        self._hub_end = (w_end, a_end)
-        st = self.stats
-        for name in ("max_slope", "max_rotation", "q_norm2_integral"):
-            getattr(st, name)[idx] = 0.0
-        self._kdata = None
-        self._cache.clear()  # propagators hold every sample's rows
-        self._dense_cache.clear()
-        self._low_dense = None
-        self._t_end = self._w_end = None
-
-    def invalidate_jacobians(self, idx) -> None:
-        """Forget the chord Jacobians of samples idx (their state jumped: a reset, an impulse)."""
-        self._J_ok[idx] = self._LU_ok[idx] = False
 
     def _stiffening(self) -> np.ndarray:
         return self._stiffening_of(self.model, self.system)
@@ -235,76 +192,6 @@ class Stepper(DenseOutput, ChordNewton, CompiledStep):
             self._has_prev = np.zeros(self.B, bool)  # a previous step to extrapolate rho from
         self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
         self._t_end = self._w_end = None
-
-    # -- propagators ----------------------------------------------------------------------
-    def _uniform(self, tau: float) -> Propagator:
-        """Propagators of every sample over tau, cached (the uniform step and dense offsets recur)."""
-        if tau not in self._cache:
-            if len(self._cache) > 64:
-                self._cache.clear()
-            self._cache[tau] = propagate(self.system.omega, self.system.c, tau)
-        return self._cache[tau]
-
-    def _prop(self, tau: np.ndarray) -> Propagator:
-        """Propagators for per-sample step lengths tau (B,): cached where all share one length,
-        rows computed only for the samples that differ (breakpoints, the last step)."""
-        if (tau == tau[0]).all():
-            return self._uniform(float(tau[0]))
-        common = float(np.median(tau))
-        base = self._uniform(common)
-        odd = np.flatnonzero(tau != common)
-        arrays = [a.copy() for a in base]
-        for a, part in zip(arrays, propagate(self.system.omega[odd], self.system.c[odd], tau[odd])):
-            a[odd] = part
-        return Propagator(*arrays)
-
-    def _curvature(self, p: Propagator, tau, h=None, k_low=None) -> np.ndarray:
-        """curvature_response at tau (B,) into a step of length h (B,) (default tau: the step's end)
-        of the modes with k h^2 > 4, the quasi-static ones whose damping lag matters; 0 elsewhere
-        (there the linear interpolation is second order already, and the formula would cancel).
-        `k_low`: the re-linearised stiffness of the first k modes in p (their columns are redone)."""
-        s = self.system
-        tau = np.broadcast_to(np.asarray(tau, float), (self.B,))
-        h = tau if h is None else np.broadcast_to(np.asarray(h, float), (self.B,))
-        uniform = (tau == tau[0]).all() and (h == h[0]).all()
-        key = ("curvature", float(tau[0]), float(h[0]))
-        if uniform and key in self._cache:  # uniform steps and dense offsets recur: cached like the propagators
-            q = self._cache[key]
-        else:
-            q = self._curvature_of(p, s.omega**2, s.c, tau, h)
-            if uniform:
-                self._cache[key] = q
-        if k_low is not None:
-            k = self.k
-            low = Propagator(*(a[:, :k] for a in p))
-            q = q.copy()
-            q[:, :k] = self._curvature_of(low, k_low, s.c[:, :k], tau, h, s.omega[:, :k])
-        return q
-
-    @staticmethod
-    def _curvature_of(p, k, c, tau, h, omega=None) -> np.ndarray:
-        q = curvature_response(p, k, c, tau, np.where(h > 0, h, 1.0)[:, None, None])
-        # only where the lag c r'/k^2 is there to be missed: damping ratio >= 0.05 (the stiffness-
-        # proportional Rayleigh damping of the stiff modes). Lightly damped stiff modes ring instead,
-        # and a quadratic through the past value would feed that ringing (measured: the undamped
-        # energy drift doubles).
-        omega = np.sqrt(np.maximum(k, 0.0)) if omega is None else omega
-        with np.errstate(divide="ignore", invalid="ignore"):
-            zeta = c / (2.0 * omega)
-        q = np.where(((k * h[:, None] ** 2 > 4.0) & (zeta >= 0.05))[..., None], q, 0.0)
-        return np.where(np.isfinite(q), q, 0.0)
-
-    def _low(self, p: Propagator, tau, k_low: np.ndarray) -> Propagator:
-        """p with the first k modes replaced by the re-linearised ones of stiffness k_low (B, k)."""
-        return self._with_low(p, propagate_stiffness(k_low, self.system.c[:, : self.k], tau))
-
-    def _with_low(self, p: Propagator, low: Propagator) -> Propagator:
-        out = []
-        for full, part in zip(p, low):
-            arr = full.copy()
-            arr[:, : self.k] = part
-            out.append(arr)
-        return Propagator(*out)
 
     # -- one (sub)step ------------------------------------------------------------------
     def _norm(self, d_eta, d_deta, sl=slice(None)):

@@ -1,0 +1,349 @@
+"""Compiled pieces of the model for `kernels` (numba): per-sample rho, the Newton Jacobian as LU
+factors, the strain energy at a point, and the exact propagator of one mode.
+
+Each function mirrors a numpy reference named in its docstring (tests/test_kernels.py compares
+them). Shapes as in `kernels`: B samples, n modes, P quadrature points, m dofs per point row.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:  # numba is a dependency; the numpy path remains for platforms without it
+    import numba
+
+    AVAILABLE = True
+except ImportError:  # pragma: no cover
+    numba = None
+    AVAILABLE = False
+
+
+
+def _jit(parallel=False):
+    """numba.njit, cached on disk (the first import on a machine compiles, about a minute), GIL
+    released; the plain Python function where numba is missing."""
+    def wrap(f):
+        if not AVAILABLE:
+            return f
+        return numba.njit(cache=True, nogil=True, parallel=parallel, error_model="numpy")(f)
+
+    return wrap
+
+
+def _prange(n):  # replaced by numba.prange inside compiled code
+    return range(n)
+
+
+prange = numba.prange if AVAILABLE else _prange
+
+
+def sparse_strain_map(strain_map: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The dense strain map (S, n, 4 P) as per-point rows: dof indices (P, m) and coefficients
+    (S, P, 4, m) with s[a, p] = sum_j C[., p, a, j] q[idx[p, j]] (padding: index 0, coefficient 0)."""
+    S, n, four_p = strain_map.shape
+    P = four_p // 4
+    T = strain_map.reshape(S, n, 4, P)
+    nz = np.any(T != 0.0, axis=(0, 2))  # (n, P)
+    m = max(int(nz.sum(0).max(initial=0)), 1)
+    idx = np.zeros((P, m), np.int64)
+    C = np.zeros((S, P, 4, m))
+    for p in range(P):
+        dofs = np.flatnonzero(nz[:, p])
+        idx[p, : dofs.size] = dofs
+        C[:, p, :, : dofs.size] = np.swapaxes(T[:, :, :, p][:, dofs, :], 1, 2)
+    return idx, C
+
+
+# -- strain energy at a point (strain_energy.gradient / hessian, all terms) ---------------------
+@_jit()
+def _gradient(a, c, b, t, EA, EI, EI4, GA, GI, quartic, g):
+    a2, c2, b2 = a * a, c * c, b * b
+    ga = 0.5 * EA * (3.0 * a2 + c2) + 1.5 * EI * b2 - GA * ((c - t) * t)
+    gc = EA * (a * c) - GA * (a * t)
+    gb = 3.0 * EI * (a * b)
+    gt = -GA * (a * (c - 2.0 * t))
+    if quartic:
+        half = 0.5 * EA * (a2 + c2)
+        ga += a * (half + 1.5 * EI * b2 + GA * (t * t))
+        gc += c * (half + 0.5 * EI * b2)
+        gb += b * (0.5 * EI * (3.0 * a2 + c2) + 0.5 * EI4 * b2)
+        gb += GI * (t * t) * b
+        gt += GI * t * b2 + GA * a2 * t
+    g[0], g[1], g[2], g[3] = ga, gc, gb, gt
+
+
+@_jit()
+def _hessian(a, c, b, t, EA, EI, EI4, GA, GI, quartic, H):
+    haa = 3.0 * EA * a
+    hac = EA * c - GA * t
+    hab = 3.0 * EI * b
+    hat = -GA * (c - 2.0 * t)
+    hcc = EA * a
+    hcb = 0.0
+    hct = -GA * a
+    hbb = 3.0 * EI * a
+    hbt = 0.0
+    htt = 2.0 * GA * a
+    if quartic:
+        haa += 0.5 * EA * (3.0 * a * a + c * c) + 1.5 * EI * b * b + GA * t * t
+        hac += EA * a * c
+        hab += 3.0 * EI * a * b
+        hat += 2.0 * GA * a * t
+        hcc += 0.5 * EA * (a * a + 3.0 * c * c) + 0.5 * EI * b * b
+        hcb += EI * b * c
+        hbb += 1.5 * EI4 * b * b + 0.5 * EI * (3.0 * a * a + c * c) + GI * t * t
+        hbt += 2.0 * GI * t * b
+        htt += GA * a * a + GI * b * b
+    H[0, 0], H[0, 1], H[0, 2], H[0, 3] = haa, hac, hab, hat
+    H[1, 0], H[1, 1], H[1, 2], H[1, 3] = hac, hcc, hcb, hct
+    H[2, 0], H[2, 1], H[2, 2], H[2, 3] = hab, hcb, hbb, hbt
+    H[3, 0], H[3, 1], H[3, 2], H[3, 3] = hat, hct, hbt, htt
+
+
+@_jit()
+def _point_strains(p, sec, q, idx, C, s):
+    for a in range(4):
+        acc = 0.0
+        for j in range(idx.shape[1]):
+            acc += C[sec, p, a, j] * q[idx[p, j]]
+        s[a] = acc
+
+
+# -- rho (integrator.Stepper.rho) for one sample -------------------------------------------------
+@_jit()
+def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights,
+         sec, r, q, f, s, g):
+    """r = rho of sample bi at (eta, eta') under psi' = w, psi'' = acc; q = Phi eta (scratch f, s, g)."""
+    n = eta.shape[0]
+    rot = w != 0.0 or acc != 0.0
+    for i in range(n):
+        x = 0.0
+        if rot:
+            x = w * w * (fA[bi, i] + eta[i]) - acc * fT[bi, i]
+            y = 0.0
+            for j in range(n):
+                y += Ghat[bi, i, j] * (0.5 * acc * eta[j] + w * deta[j])
+            x += y
+        r[i] = x
+    for i in range(q.shape[0]):
+        y = 0.0
+        for j in range(n):
+            y += Phi[bi, i, j] * eta[j]
+        q[i] = y
+    if nonlinear:
+        EA, EI, EI4, GA, GI = consts[sec, 0], consts[sec, 1], consts[sec, 2], consts[sec, 3], consts[sec, 4]
+        f[:] = 0.0
+        for p in range(idx.shape[0]):
+            _point_strains(p, sec, q, idx, C, s)
+            _gradient(s[0], s[1], s[2], s[3], EA, EI, EI4, GA, GI, quartic, g)
+            for j in range(idx.shape[1]):
+                y = 0.0
+                for a in range(4):
+                    y += C[sec, p, a, j] * g[a]
+                f[idx[p, j]] += weights[p] * y
+        for j in range(f.shape[0]):  # r -= Phi^T f, row by row of Phi (no stored transpose: memory)
+            fj = f[j]
+            for i in range(n):
+                r[i] -= Phi[bi, j, i] * fj
+    for i in range(shift.shape[1]):
+        r[i] += shift[bi, i] * eta[i]
+
+
+@_jit()
+def _norm(omega, bi, de, dd):
+    acc = 0.0
+    for i in range(de.shape[0]):
+        acc += (omega[bi, i] * de[i]) ** 2 + dd[i] ** 2
+    return math.sqrt(acc)
+
+
+@_jit()
+def _norm_w(omega, bi, We, Wd, x):
+    """_norm(W_eta x, W_eta' x)."""
+    acc = 0.0
+    for i in range(x.shape[0]):
+        acc += (omega[bi, i] * We[i] * x[i]) ** 2 + (Wd[i] * x[i]) ** 2
+    return math.sqrt(acc)
+
+
+# -- the Newton Jacobian (newton.ChordNewton._jacobian_inverse), as LU factors -----------------------
+@_jit()
+def _lu(J, LU, piv):
+    """LU = P J by Doolittle with partial pivoting (row k swapped with piv[k]); NaN factors where a
+    pivot is exactly zero (singular), so that a solve gives NaN, as an inverse would."""
+    n = J.shape[0]
+    LU[:, :] = J
+    for k in range(n):
+        p, best = k, abs(LU[k, k])
+        for i in range(k + 1, n):
+            if abs(LU[i, k]) > best:
+                p, best = i, abs(LU[i, k])
+        piv[k] = p
+        if best == 0.0:
+            LU[:, :] = np.nan
+            return
+        if p != k:
+            for j in range(n):
+                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
+        inv = 1.0 / LU[k, k]
+        for i in range(k + 1, n):
+            f = LU[i, k] * inv
+            LU[i, k] = f
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    LU[i, j] -= f * LU[k, j]
+
+
+@_jit()
+def _lu_solve(LU, piv, b, x):
+    """x = J^-1 b from the factors of `_lu`."""
+    n = b.shape[0]
+    x[:] = b
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            x[k], x[p] = x[p], x[k]
+    for i in range(n):
+        y = x[i]
+        for j in range(i):
+            y -= LU[i, j] * x[j]
+        x[i] = y
+    for i in range(n - 1, -1, -1):
+        y = x[i]
+        for j in range(i + 1, n):
+            y -= LU[i, j] * x[j]
+        x[i] = y / LU[i, i]
+
+
+@_jit()
+def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, sec,
+                 LU, piv):
+    """LU factors of the Newton Jacobian J = I - (d rho/d eta) W_eta - (d rho/d eta') W_eta' of sample bi
+    at q (newton.ChordNewton._jacobian_inverse, which forms the inverse instead)."""
+    n = We.shape[0]
+    D = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            D[i, j] = 0.5 * acc * Ghat[bi, i, j]
+        D[i, i] += w * w
+    for i in range(shift.shape[1]):
+        D[i, i] += shift[bi, i]
+    if nonlinear:
+        # K_nl(q) assembled point by point over the point's dofs (C_p^T H_p C_p, m x m), then
+        # Phi^T K_nl Phi by two small GEMMs
+        EA, EI, EI4, GA, GI = consts[sec, 0], consts[sec, 1], consts[sec, 2], consts[sec, 3], consts[sec, 4]
+        nf = Phi.shape[1]
+        m = idx.shape[1]
+        K = np.zeros((nf, nf))
+        s = np.empty(4)
+        H = np.empty((4, 4))
+        HC = np.empty((4, m))
+        for p in range(idx.shape[0]):
+            _point_strains(p, sec, q, idx, C, s)
+            _hessian(s[0], s[1], s[2], s[3], EA, EI, EI4, GA, GI, quartic, H)
+            for a in range(4):
+                for j in range(m):
+                    y = 0.0
+                    for e in range(4):
+                        y += H[a, e] * C[sec, p, e, j]
+                    HC[a, j] = weights[p] * y
+            for i in range(m):
+                for j in range(m):
+                    y = 0.0
+                    for a in range(4):
+                        y += C[sec, p, a, i] * HC[a, j]
+                    K[idx[p, i], idx[p, j]] += y
+        # D -= Phi^T K Phi: K is banded (a point couples one element's dofs), KPhi first
+        KP = np.zeros((nf, n))
+        for i in range(nf):
+            for j in range(nf):
+                x = K[i, j]
+                if x != 0.0:
+                    for col in range(n):
+                        KP[i, col] += x * Phi[bi, j, col]
+        D -= np.dot(Phi[bi].T, KP)
+    J = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            J[i, j] = -D[i, j] * We[j] - w * Ghat[bi, i, j] * Wd[j]
+        J[i, i] += 1.0
+    _lu(J, LU, piv)
+
+
+# -- propagators of one mode (propagator.propagate_stiffness) -----------------------------------
+@_jit()
+def _expm4(Z, F):
+    """exp of a 4x4 matrix by scaled Taylor series (18 terms) and squaring (propagator._expm)."""
+    norm = 0.0
+    for j in range(4):
+        col = 0.0
+        for i in range(4):
+            col += abs(Z[i, j])
+        norm = max(norm, col)
+    s = max(0, int(math.ceil(math.log2(max(norm, 1e-300) / 0.5))))
+    Zs = Z / (2.0**s)
+    term = np.eye(4)
+    F[:, :] = np.eye(4)
+    for k in range(1, 19):
+        term = (term @ Zs) / k
+        F += term
+    for _ in range(s):
+        F[:, :] = F @ F
+
+
+@_jit()
+def _propagate_mode(k, c, t, out):
+    """out = (E00, E01, E10, E11, P0_eta, P0_deta, P2_eta, P2_deta) of a mode of stiffness k [1/s^2]."""
+    if abs(k) * t * t < 1e-2 and t > 0.0:
+        sigma = math.sqrt(max(abs(k), 1e-300))
+        if not sigma > 1e-150:
+            sigma = 1.0
+        Z = np.zeros((4, 4))
+        F = np.empty((4, 4))
+        Z[0, 1] = sigma * t
+        Z[1, 0] = -(k / sigma) * t
+        Z[1, 1] = -c * t
+        Z[1, 2] = t
+        Z[2, 3] = 1.0
+        _expm4(Z, F)
+        p0e, p0d = F[0, 2] / sigma, F[1, 2]
+        out[0], out[1], out[2], out[3] = F[0, 0], F[0, 1] / sigma, F[1, 0] * sigma, F[1, 1]
+        out[4], out[5] = p0e, p0d
+        out[6], out[7] = t * p0e - F[0, 3] / sigma * t, t * p0d - F[1, 3] * t
+        return
+    sig = 0.5 * c
+    D = sig * sig - k
+    if abs(D) * t * t < 1e-8:
+        e = math.exp(-sig * t)
+        eC, eS = e * (1.0 + D * t * t / 2), e * t * (1.0 + D * t * t / 6)
+    elif D < 0.0:
+        w = math.sqrt(-D)
+        e = math.exp(-sig * t)
+        eC, eS = e * math.cos(w * t), e * math.sin(w * t) / w
+    else:
+        r = math.sqrt(D)
+        l1 = -k / (sig + r) if sig + r > 0.0 else -sig + r
+        l2 = -sig - r
+        e1, e2 = math.exp(l1 * t), math.exp(l2 * t)
+        eC, eS = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / r
+    E00 = eC + sig * eS
+    G1 = (1.0 - E00) / k
+    R0 = (t - eS - c * G1) / k
+    out[0], out[1], out[2], out[3] = E00, eS, -k * eS, eC - sig * eS
+    out[4], out[5] = G1, eS
+    out[6], out[7] = t * G1 - R0, t * eS - G1
+
+
+@_jit()
+def _curvature_mode(pe, k, c, omega, t, h, out2):
+    """propagator.curvature_response of one mode with the mask of Stepper._curvature_of."""
+    y0 = pe[4]
+    y1 = t * pe[4] - pe[6]
+    y2 = (0.5 * t * t - c * y1 - y0) / k
+    qe = 2.0 * y2 / (h * h) - y1 / h
+    qd = 2.0 * y1 / (h * h) - y0 / h
+    zeta = c / (2.0 * omega)
+    if not (k * h * h > 4.0 and zeta >= 0.05) or not (math.isfinite(qe) and math.isfinite(qd)):
+        qe = qd = 0.0
+    out2[0], out2[1] = qe, qd
