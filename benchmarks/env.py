@@ -5,7 +5,9 @@ For each id (or --env ID):
   (b) 64 environments batched, gym.make_vec(id, num_envs=64, vectorization_mode="vector_entry_point"),
       --steps steps of the batch: aggregate real-time factor over all 64 episodes;
   (c) 64 single environments (gym.make) stepped one after the other in this process, fewer steps:
-      the ratio (b) / (c) is what batching buys per environment step.
+      the ratio (b) / (c) is what batching buys per environment step;
+  (d) one environment on the numpy path (ROTBEAM_KERNEL=numpy): the ratio (a) / (d) is what the
+      compiled step (rotbeam_env.kernels) buys.
 Episodes that end are reset inside the timed loop (as in training). Real-time factor = simulated
 seconds (config.control.dt per step) / wall seconds. Medians of --repeats. Targets (issue): on
 SlewFlexible-v0 one env >= 50x real time, 64 batched envs >= 1000x real time aggregate. Run:
@@ -14,6 +16,8 @@ SlewFlexible-v0 one env >= 50x real time, 64 batched envs >= 1000x real time agg
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import statistics
 import time
 
@@ -36,8 +40,23 @@ def median_wall(fn, repeats):
     return statistics.median(walls)
 
 
-def bench_single(env_id, steps, repeats, rng):
-    env = gym.make(env_id)
+@contextlib.contextmanager
+def kernel(name):
+    """Steppers built inside use the given path ('numba' or 'numpy')."""
+    old = os.environ.get("ROTBEAM_KERNEL")
+    os.environ["ROTBEAM_KERNEL"] = name
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["ROTBEAM_KERNEL"]
+        else:
+            os.environ["ROTBEAM_KERNEL"] = old
+
+
+def bench_single(env_id, steps, repeats, rng, path="numba"):
+    with kernel(path):
+        env = gym.make(env_id)
     env.reset(seed=0)
     actions = SCALE * rng.uniform(-1.0, 1.0, (steps, 1)).astype(np.float32)
     env.step(actions[0])  # warm-up
@@ -107,7 +126,7 @@ def main():
           f"(a) {args.steps} steps, (b) {N_BATCH} envs x {args.steps} steps, (c) {N_BATCH} single envs x {loop_steps} steps, "
           f"medians of {args.repeats}")
     head = (f"{'env':30s} {'dt[s]':>6s} {'(a) steps/s':>12s} {'(a) RT':>8s} {'(b) steps/s':>12s} {'(b) RT agg':>11s} "
-            f"{'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s}")
+            f"{'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}")
     print(head)
     print("-" * len(head))
     rows = []
@@ -116,9 +135,10 @@ def main():
         sa, rta, dt = bench_single(env_id, args.steps, args.repeats, rng)
         sb, rtb = bench_batched(env_id, args.steps, args.repeats, rng)
         sc, rtc = bench_loop(env_id, loop_steps, args.repeats, rng)
+        sd, rtd, _ = bench_single(env_id, loop_steps * 2, args.repeats, rng, path="numpy")
         rows.append((env_id, rta, rtb))
-        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f}",
-              flush=True)
+        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
+              f"{rtd:7.1f} {sa / sd:8.1f}", flush=True)
     print()
     for env_id, rta, rtb in rows:
         if env_id in TARGETS:

@@ -3,7 +3,9 @@
 1. this integrator, one sample (mean model);
 2. this integrator, a batch of 400 samples with parameters drawn from the maximum-entropy
    model (k_v, k_theta gamma; alpha, A uniform; dispersion 0.05; seeded);
-3. scipy solve_ivp Radau (rtol 1e-4, analytic Jacobian) on the same equations (`reference`).
+3. scipy solve_ivp Radau (rtol 1e-4, analytic Jacobian) on the same equations (`reference`);
+4. this integrator, one sample, on the numpy path (ROTBEAM_KERNEL=numpy): what the compiled
+   step (rotbeam_env.kernels) buys.
 Accuracy: max |tip_v - ref| / max |ref| against a tight Radau run (rtol 1e-8).
 Prints wall times (medians of repeats), real-time factors and ratios. Run:
     python benchmarks/simulate.py [--repeats 3] [--skip-tight]
@@ -11,6 +13,7 @@ Prints wall times (medians of repeats), real-time factors and ratios. Run:
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -44,7 +47,11 @@ def main():
     t_out = DT_OUT * np.arange(int(round(T_END / DT_OUT)) + 1)
     law1 = make_law("eq38", A=5.0)
 
+    simulate(cfg, law1, 0.1, DT_OUT, model=model, progress=False)  # load the compiled kernels (compile on a first run)
     w1, sim1 = median_wall(lambda: simulate(cfg, law1, T_END, DT_OUT, model=model, progress=False), args.repeats)
+    os.environ["ROTBEAM_KERNEL"] = "numpy"
+    w1n, sim1n = median_wall(lambda: simulate(cfg, law1, T_END, DT_OUT, model=model, progress=False), args.repeats)
+    del os.environ["ROTBEAM_KERNEL"]
     rng = np.random.default_rng(2026)
     s = 1.0 / DELTA**2
     draws = {  # Eqs. 33-34: gamma (shape 1/delta^2, scale delta^2 mean), uniform mean (1 +- sqrt(3) delta)
@@ -62,6 +69,8 @@ def main():
     print(f"  integrator, 1 sample   : {w1:8.3f} s wall (median of {args.repeats})  real-time factor {T_END / w1:8.1f}  step {sim1.dt * 1e3:g} ms")
     print(f"  integrator, {N_BATCH} samples: {wB:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB:8.1f}  failed {int(simB.failed.sum())}")
     print(f"  Radau rtol 1e-4        : {wR:8.3f} s wall  real-time factor {T_END / wR:8.2f}  ({ref4['nfev']} rhs evaluations)")
+    print(f"  integrator, 1 sample, numpy path: {w1n:8.3f} s wall; compiled step gain {w1n / w1:.1f}x; "
+          f"max |difference| / peak {peak(sim1n.tip_v - sim1.tip_v) / peak(sim1.tip_v):.1e}")
     print(f"  speed ratio Radau / integrator (1 sample): {wR / w1:8.1f}   (target >= 100)")
     print(f"  batch of {N_BATCH}: {wB:.2f} s (target <= 10 s); per sample {wB / N_BATCH * 1e3:.2f} ms vs single {w1 * 1e3:.1f} ms")
     # accuracy of the batch's first sample against its own single run (batched = loop)
