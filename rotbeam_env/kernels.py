@@ -22,7 +22,7 @@ import threading
 import numpy as np
 
 from .kernels_model import (  # noqa: F401  (re-exported: the tests reach the pieces through kernels)
-    AVAILABLE, _curvature_mode, _gradient, _hessian, _jacobian_lu, _jit, _lu, _lu_solve, _norm, _norm_w,
+    AVAILABLE, FASTMATH, _curvature_mode, _gradient, _hessian, _jacobian_lu, _jit, _lu, _lu_solve, _norm, _norm_w,
     _point_strains, _propagate_mode, _rho, numba, prange, sparse_strain_map,
 )
 
@@ -261,7 +261,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
 
 
 if AVAILABLE:
-    _newton = numba.njit(cache=True, nogil=True, error_model="numpy")(_newton)
+    _newton = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)(_newton)
 step_serial = _jit()(_step)
 step_parallel = _jit(parallel=True)(_step)
 

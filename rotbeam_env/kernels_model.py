@@ -20,13 +20,18 @@ except ImportError:  # pragma: no cover
 
 
 
+#: LLVM may reassociate sums (so that the dot products vectorise) and fuse multiply-adds; it may
+#: not assume finite values: the step tests for NaN and inf to flag diverging samples.
+FASTMATH = {"reassoc", "contract", "nsz"}
+
+
 def _jit(parallel=False):
     """numba.njit, cached on disk (the first import on a machine compiles, about a minute), GIL
     released; the plain Python function where numba is missing."""
     def wrap(f):
         if not AVAILABLE:
             return f
-        return numba.njit(cache=True, nogil=True, parallel=parallel, error_model="numpy")(f)
+        return numba.njit(cache=True, nogil=True, parallel=parallel, error_model="numpy", fastmath=FASTMATH)(f)
 
     return wrap
 

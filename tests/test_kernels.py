@@ -65,8 +65,10 @@ def test_mode_propagator_equals_numpy(k, c, t):
     ref = propagate_stiffness(np.array([k]), np.array([c]), t)
     out = np.empty(8)
     kernels._propagate_mode(k, c, t, out)
-    want = [ref.E00[0], ref.E01[0], ref.E10[0], ref.E11[0], *ref.P0[0], *ref.P2[0]]
-    np.testing.assert_allclose(out, want, rtol=1e-11, atol=1e-300)
+    want = np.array([ref.E00[0], ref.E01[0], ref.E10[0], ref.E11[0], *ref.P0[0], *ref.P2[0]])
+    # P2 = t P0 - (ramp response) cancels on the stiff modes: both are exact to rounding of t P0
+    cancel = np.concatenate([np.zeros(6), t * np.abs(ref.P0[0])])
+    assert np.all(np.abs(out - want) <= 1e-12 * (np.abs(want) + cancel) + 1e-300), (out, want)
 
 
 # -------------------------------------------------------------------------------------------- runs
