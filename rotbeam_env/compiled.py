@@ -69,7 +69,7 @@ class CompiledStep:
         w1, a1 = self._hub(float(t1[0]), "left")
         same = self._w_end is not None and self._t_end[0] == t0[0]
         w0 = self._w_end if same else self._hub(float(t0[0]), "right")[0]
-        self._t_end, self._w_end = t1, w1
+        self._t_end, self._w_end, self._a_end = t1, w1, a1
         B, n = self.B, self.n
         st = self.stats
         eta0, deta0 = self.eta, self.deta
@@ -109,9 +109,15 @@ class CompiledStep:
 
     def _compiled_dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
         """dense.DenseOutput._dense_uniform in one compiled call, (m, B, n_p)."""
-        offsets = tuple(np.round(times - st.t0[0], 12))
+        key = (times.tobytes(), float(st.t0[0]))  # the same offsets recur every step
+        if key not in self._offset_keys:
+            if len(self._offset_keys) > 64:
+                self._offset_keys.clear()
+            offsets = tuple(np.round(times - st.t0[0], 12))
+            self._offset_keys[key] = (offsets, np.array(offsets))
+        offsets, offsets_array = self._offset_keys[key]
         W = self._dense_weights(offsets)
         Wk = None if st.kappa is None else self._dense_curvature_weights(offsets)
         d = self._kernel_data()
         return kernels.dense_uniform(W, Wk, st.eta0, st.deta0, st.r0, st.r1, st.kappa, st.k_low, d["c"],
-                                     np.array(offsets), self.h, self._P, self._vel)
+                                     offsets_array, self.h, self._P, self._vel)

@@ -75,6 +75,7 @@ class Core:
         self._noise_std = np.array([std for _, std in noisy], float)
         m = int(np.ceil(cfg.control.dt / cfg.control.record_dt - 1e-9)) + 1
         self._rec_offsets = cfg.control.record_dt * np.arange(1, m + 1)[:, None]  # recording instants in an interval
+        self._t_last = cfg.max_episode_steps * cfg.control.dt - 1e-9  # the last interval ends here [s]
 
     @property
     def obs_size(self) -> int:
@@ -148,7 +149,7 @@ class Core:
             cfg.reward, dt / self.T_s, tip_v=self.signals[:, 0] / self.v_s,
             angle_error=(self.target - self.plant.psi) / self.psi_s, rate_=self.plant.omega / self.rate_s,
             action=action, after=self.t > self.T0 + 1e-9, diverged=newly,
-            last=self.t >= cfg.max_episode_steps * dt - 1e-9,
+            last=self.t >= self._t_last,
         )
         return r, newly.copy()
 
@@ -184,16 +185,17 @@ class Core:
         obs[:, 8] = self.last_action
         if self._noise_cols.size and idx.size:
             # one draw per noisy entry from each episode's generator, in MEASURED order
-            noise = np.stack([rngs[i].standard_normal(self._noise_cols.size) for i in idx])
+            k = self._noise_cols.size
+            noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
             obs[idx[:, None], self._noise_cols] += self._noise_std * noise
         if self.cfg.observation == "full":
             st = self.plant.stepper
             k = self.mode_tip.size
             obs[:, 9: 9 + k] = st.eta[:, :k] * self.mode_tip / self.v_s
             obs[:, 9 + k:] = st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)
-        out = _finite(obs[idx])
+        out = _finite(obs[idx] if idx.size < self.B else obs)
         b = self.cfg.limits.observation_bound
-        return np.clip(out, -b, b).astype(np.float32)
+        return np.clip(out, -b, b, out=out).astype(np.float32)
 
     def metrics(self) -> dict[str, np.ndarray]:
         """The reward-independent metrics of product.md so far, each (B,) [rad, rad/s, m, m, m, -]."""

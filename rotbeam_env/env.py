@@ -169,7 +169,14 @@ class RotbeamEnv(gym.Env):
     def _frame_state(self) -> dict:
         c = self.core
         return {"t": float(c.t[0]), "psi": float(c.plant.psi[0]), "target": float(c.target[0]),
-                "q": c.plant.q()[0].copy(), "T0": float(c.T0[0]), "alpha": float(c.params["beam.clamp_angle"][0])}
+                "eta": c.plant.stepper.eta[0].copy(), "T0": float(c.T0[0]),
+                "alpha": float(c.params["beam.clamp_angle"][0])}
+
+    def _frames(self) -> list[dict]:
+        """The episode's states with the beam's free dofs q = Phi eta (formed when drawn, not every
+        step; the modes are the episode's, fixed since its reset)."""
+        Phi = self.core.plant.stepper.system.Phi[0]
+        return [dict(s, q=Phi @ s["eta"]) for s in self._trace]
 
     def render(self):
         if self.render_mode is None:
@@ -179,7 +186,7 @@ class RotbeamEnv(gym.Env):
 
         if self._renderer is None:
             self._renderer = Renderer(self.config, self.core.plant.model)
-        frame = self._renderer.frame(self._trace)
+        frame = self._renderer.frame(self._frames())
         if self.render_mode == "human":
             self._renderer.show(frame)
             return None
@@ -191,7 +198,7 @@ class RotbeamEnv(gym.Env):
 
         if self._renderer is None:
             self._renderer = Renderer(self.config, self.core.plant.model)
-        return self._renderer.save(self._trace, path, fps=fps or self.metadata["render_fps"])
+        return self._renderer.save(self._frames(), path, fps=fps or self.metadata["render_fps"])
 
     def close(self):
         if self._renderer is not None:

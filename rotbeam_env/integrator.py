@@ -108,10 +108,11 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
         self.k = int(max(1, min(n, np.sum(np.median(self.system.omega, 0) * self.h < 4.0 * np.pi))))
         self._g1 = self._stiffening()[:, : self.k] - 1.0
         self._shift = np.zeros((B, self.k))
-        self._t_end = self._w_end = None  # psi' at the end of the last step
+        self._t_end = self._w_end = self._a_end = None  # psi' (psi'') at the end of the last step
         self._low_dense = None
         self._r0 = None
         self._kdata = None
+        self._offset_keys: dict = {}  # dense-output offsets of recurring output instants
         self._compiled = self._use_kernels()
         self.set_law(self.law)
         self._hub_end = tuple(np.array(v, float) for v in self._hub(self.t, "left"))
@@ -139,7 +140,7 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
     # -- the modal right-hand side ------------------------------------------------------
     def _hub(self, t, side: str, idx=None):
         """psi' [rad/s], psi'' [rad/s^2] at t (scalar or per sample), (B,) or (len(idx),)."""
-        if idx is None and np.ndim(t) == 0:
+        if idx is None and isinstance(t, (float, int)):
             return self.law.rates(t, side)
         law = self.law if idx is None else self.law.take(idx)
         size = self.B if idx is None else len(idx)
@@ -177,7 +178,7 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
             if self._compiled:
                 self._compiled_jump(w0, a0, w1, a1)
                 self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
-                self._t_end, self._w_end = np.full(self.B, float(self.t)), w1  # psi' is continuous here
+                self._t_end, self._w_end, self._a_end = np.full(self.B, float(self.t)), w1, None  # psi' is continuous
                 return
             else:
                 dw2, da, dw = (w1**2 - w0**2)[:, None], (a1 - a0)[:, None], (w1 - w0)[:, None]
@@ -191,7 +192,7 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
             self._tau_prev = np.ones(self.B)
             self._has_prev = np.zeros(self.B, bool)  # a previous step to extrapolate rho from
         self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
-        self._t_end = self._w_end = None
+        self._t_end = self._w_end = self._a_end = None
 
     # -- one (sub)step ------------------------------------------------------------------
     def _norm(self, d_eta, d_deta, sl=slice(None)):
@@ -212,7 +213,7 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
         same = self._w_end is not None and np.array_equal(self._t_end, t0)
         w0 = self._w_end if same else self._hub(t0, "right")[0]
         w1 = hub[0]
-        self._t_end, self._w_end = t1, w1
+        self._t_end, self._w_end, self._a_end = t1, w1, None
         new = ((w0**2 + w0 * w1 + w1**2) / 3.0)[:, None] * self._g1
         delta = (new - self._shift) * self.eta[:, : self.k]
         self._r0 = self._r0.copy()
@@ -387,6 +388,9 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
             self.stats.steps += 1
             if callback is not None:
                 callback(self)
-        w, a = self._hub(self.t, "left")
-        self._hub_end = (w, a) if self._compiled else (np.array(w, float), np.array(a, float))
+        if self._compiled and self._t_end is not None and self._t_end[0] == self.t and self._a_end is not None:
+            self._hub_end = (self._w_end, self._a_end)  # the last compiled substep ended here, from the left
+        else:
+            w, a = self._hub(float(self.t), "left")
+            self._hub_end = (np.array(w, float), np.array(a, float))
         return out

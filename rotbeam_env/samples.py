@@ -50,7 +50,7 @@ class SampleReset:
         self._cache.clear()  # propagators hold every sample's rows
         self._dense_cache.clear()
         self._low_dense = None
-        self._t_end = self._w_end = None
+        self._t_end = self._w_end = self._a_end = None
 
     def invalidate_jacobians(self, idx) -> None:
         """Forget the chord Jacobians of samples idx (their state jumped: a reset, an impulse)."""
