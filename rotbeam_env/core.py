@@ -76,6 +76,7 @@ class Core:
         m = int(np.ceil(cfg.control.dt / cfg.control.record_dt - 1e-9)) + 1
         self._rec_offsets = cfg.control.record_dt * np.arange(1, m + 1)[:, None]  # recording instants in an interval
         self._t_last = cfg.max_episode_steps * cfg.control.dt - 1e-9  # the last interval ends here [s]
+        self._max_v = cfg.limits.max_deflection * p.beam.length  # tip deflection that ends an episode [m]
 
     @property
     def obs_size(self) -> int:
@@ -127,7 +128,7 @@ class Core:
         Returns (reward (B,), terminated (B,)); observations come from `observe`."""
         cfg = self.cfg
         dt = cfg.control.dt
-        due = (self.impulse_t < self.t + dt) & np.isfinite(self.impulse_t)  # impulse at this interval's start
+        due = self.impulse_t < self.t + dt  # an impulse at this interval's start (inf: none)
         if due.any():
             i = np.flatnonzero(due)
             self.plant.impulse(i, self.impulse_J[i])
@@ -139,7 +140,7 @@ class Core:
         self.last_action = action.copy()
         failed = self.plant.failed & ~before
         end = rec[-1]
-        bad = failed | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > cfg.limits.max_deflection * cfg.plant.beam.length)
+        bad = failed | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > self._max_v)
         newly = bad & ~self.diverged
         self.diverged |= bad
         # finite by construction: a non-finite end state means divergence, which keeps the last signals

@@ -159,7 +159,7 @@ class RotbeamEnv(gym.Env):
         return obs, float(reward[0]), bool(terminated[0]), False, self._info()
 
     def _info(self) -> dict:
-        return {k: (bool(v[0]) if v.dtype == bool else float(v[0])) for k, v in self.core.info(copy=False).items()}
+        return {k: v.item() for k, v in self.core.info(copy=False).items()}  # (1,) arrays -> Python bool / float
 
     def metrics(self) -> dict[str, float]:
         """The episode's reward-independent metrics so far (product.md)."""
