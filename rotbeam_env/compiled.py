@@ -7,9 +7,13 @@ which is the reference the kernels are tested against (tests/test_kernels.py).
 """
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from . import kernels
+
+_NOTICE_GIVEN = False  # the first-compilation notice is printed once per process
 from .dense import Step
 
 
@@ -23,7 +27,13 @@ class CompiledStep:
             raise ValueError(f"Stepper.kernel: {self.kernel!r} is not one of 'auto', 'numba', 'numpy'")
         if self.kernel == "numba" and not kernels.AVAILABLE:
             raise ValueError("Stepper.kernel: 'numba' asked for, but numba is not importable")
-        return self.kernel == "numba" or (self.kernel == "auto" and kernels.enabled())
+        use = self.kernel == "numba" or (self.kernel == "auto" and kernels.enabled())
+        global _NOTICE_GIVEN
+        if use and not _NOTICE_GIVEN and sys.stderr.isatty() and not kernels.cached():
+            print("rotbeam_env: compiling the integrator's kernels (first run on this machine: about 30 s; "
+                  "cached afterwards)", file=sys.stderr, flush=True)
+            _NOTICE_GIVEN = True
+        return use
 
     def _kernel_data(self) -> dict:
         """The step's constant arrays, contiguous (rebuilt after reset_samples)."""

@@ -30,6 +30,14 @@ from .kernels_model import (  # noqa: F401  (re-exported: the tests reach the pi
 PARALLEL_MIN_BATCH = 8
 
 
+def cached() -> bool:
+    """Whether machine code of the step is on disk (False: the first call compiles, about 30 s)."""
+    try:  # numba's on-disk cache index of the serial step (an internal path; unknown means cached)
+        return bool(step_serial.signatures) or os.path.exists(step_serial._cache._cache_file._index_path)
+    except AttributeError:
+        return True
+
+
 def enabled() -> bool:
     """Whether the compiled kernels are used (numba importable and ROTBEAM_KERNEL != 'numpy')."""
     return AVAILABLE and os.environ.get("ROTBEAM_KERNEL", "numba").lower() != "numpy"

@@ -205,7 +205,7 @@ def simulate(
         max_slope=stat("max_slope"), max_rotation=stat("max_rotation"), q_norm2_integral=stat("q_norm2_integral"),
         wall_s=wall, steps=steppers[0].stats.steps, dt=h,
         meta={"substeps": total("substeps"), "evaluations": total("evaluations"),
-              "newton_sample_steps": total("newton_samples"), "valid_slope_limit": VALID_SLOPE, "workers": len(chunks)},
+              "newton_sample_steps": total("newton_samples"), "jacobians": total("jacobians"), "valid_slope_limit": VALID_SLOPE, "workers": len(chunks)},
     )
     if not sim.valid[~sim.failed].all():
         warnings.warn(
