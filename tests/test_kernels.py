@@ -90,6 +90,15 @@ def test_paper_case_with_breakpoints_equals_numpy(monkeypatch):
     assert new.meta["evaluations"] == ref.meta["evaluations"]
 
 
+def test_short_last_step_equals_numpy(monkeypatch):
+    """t_end off the step grid: the last step is shorter (its own propagators, outputs by _dense)."""
+    config = load_config(overrides=["beam.elements=6"])
+    law = make_law("eq38", A=5.0)
+    ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 0.2555, 1e-3))
+    assert ref.t[-1] == pytest.approx(0.255) and ref.steps == 26
+    assert rel_max(new.tip_v, ref.tip_v) < 1e-10 and rel_max(new.tip_v_dot, ref.tip_v_dot) < 1e-10
+
+
 def test_newton_steps_on_the_slender_arm_equal_numpy(monkeypatch):
     """The SlewFlexible arm needs Newton nearly every step (chord reuse, backtracking)."""
     config = load_env_config("slew_flexible").plant
