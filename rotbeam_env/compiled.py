@@ -12,12 +12,13 @@ import sys
 import numpy as np
 
 from . import kernels
+from .dense import Step
 
 _NOTICE_GIVEN = False  # the first-compilation notice is printed once per process
-from .dense import Step
 
 
 def _c(a) -> np.ndarray:
+    """a as a C-contiguous float array (numba compiles one specialisation per memory layout)."""
     return np.ascontiguousarray(a, dtype=float)
 
 
