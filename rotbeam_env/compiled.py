@@ -65,7 +65,7 @@ class CompiledStep:
             p = self._uniform(tau)
             t = np.full(self.B, tau)
             q = self._curvature_of(p, self.system.omega**2, self.system.c, t, t)
-            E = np.stack([np.broadcast_to(a, (self.B, self.n)) for a in (p.E00, p.E01, p.E10, p.E11)])
+            E = np.stack([np.broadcast_to(a, (self.B, self.n)) for a in (p.E00, p.E01, p.E10, p.E11)], axis=1)  # (B, 4, n)
             self._cache[key] = (_c(E), _c(np.broadcast_to(p.P0, (self.B, self.n, 2))),
                                 _c(np.broadcast_to(p.P2, (self.B, self.n, 2))), _c(q))
         return self._cache[key]
@@ -89,7 +89,7 @@ class CompiledStep:
         k_low = np.empty((B, self.k))
         flags = np.empty((B, 2), bool)  # curved, went to Newton
         counts = np.zeros((B, 2), np.int64)  # rho evaluations, Jacobians
-        (kernels.step_serial if B < kernels.PARALLEL_MIN_BATCH else kernels.step)(
+        args = (
             tau, float(t0[0]), w0, w1, a1, self.rtol, self.max_fixed_point, self.max_newton, d["too_far"],
             eta0, deta0, r0, self._r_prev, self._tau_prev, self._has_prev, self._shift, self._g1,
             d["omega"], d["c"], Eh, P0h, P2h, qh, d["fA"], d["fT"], d["Ghat"], d["Phi"],
@@ -98,6 +98,10 @@ class CompiledStep:
             st.max_slope, st.max_rotation, st.q_norm2_integral, self._q_end,
             eta1, deta1, r1, k_low, kappa, flags, counts,
         )
+        if B < kernels.PARALLEL_MIN_BATCH:
+            kernels.step_serial(*args)
+        else:
+            kernels.step(*args, per_sample=d["per_sample"])
         self.eta, self.deta, self._r0 = eta1, deta1, r1
         self._low_dense = None
         if B == 1:

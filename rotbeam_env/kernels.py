@@ -5,9 +5,9 @@ arithmetic per sample in one compiled call (the re-linearised low-mode propagato
 curvature term of the damped stiff modes, the fixed point, the chord Newton with backtracking,
 the state update and the validity tracking), because at the sizes of this model (n ~ 30-60
 modes) the numpy version spends most of its time in the ~200 array operations of a step, not
-in arithmetic. Samples are independent, so the batch loop is a `prange` (the parallel variant)
-or a plain loop that releases the GIL (the serial one, for small batches and for callers that
-run their own threads). tests/test_kernels.py checks both against the numpy path.
+in arithmetic. Samples are independent: the kernel loops over them and releases the GIL, and a
+large batch runs as one shard of samples per core on threads (`step`). tests/test_kernels.py
+checks it against the numpy path, sharded and not.
 
 Shapes: B samples, n modes (= free dofs), k re-linearised low modes, P quadrature points, m
 the non-zero dofs of a point's strain row (6 for an interior element), S sections (1 or B).
@@ -18,15 +18,16 @@ from __future__ import annotations
 import math
 import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from .kernels_model import (  # noqa: F401  (re-exported: the tests reach the pieces through kernels)
     AVAILABLE, FASTMATH, _curvature_mode, _gradient, _hessian, _jacobian_lu, _jit, _lu, _lu_solve, _norm, _norm_w,
-    _point_strains, _propagate_mode, _rho, numba, prange, sparse_strain_map,
+    _point_strains, _propagate_mode, _rho, numba, sparse_strain_map,
 )
 
-#: Batches at least this large use the parallel (prange) variant of `step`.
+#: Batches at least this large are stepped as one shard per core (`step`).
 PARALLEL_MIN_BATCH = 8
 
 
@@ -58,8 +59,8 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
     B, n = eta.shape
     k = shift.shape[1]
     nf = Phi.shape[1]
-    for bi in prange(B):
-        sec = np.int64(bi) if per_sample else np.int64(0)  # (the prange index may be unsigned)
+    for bi in range(B):
+        sec = bi if per_sample else 0
         We = np.empty(n)  # W_eta, W_eta': weights of r1 in the end state
         Wd = np.empty(n)
         be = np.empty(n)  # the end state without r1
@@ -91,7 +92,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
                 E00, E01, E10, E11 = pm[0], pm[1], pm[2], pm[3]
                 p0e, p0d, p2e, p2d = pm[4], pm[5], pm[6], pm[7]
             else:
-                E00, E01, E10, E11 = Eh[0, bi, i], Eh[1, bi, i], Eh[2, bi, i], Eh[3, bi, i]
+                E00, E01, E10, E11 = Eh[bi, 0, i], Eh[bi, 1, i], Eh[bi, 2, i], Eh[bi, 3, i]
                 p0e, p0d, p2e, p2d = P0h[bi, i, 0], P0h[bi, i, 1], P2h[bi, i, 0], P2h[bi, i, 1]
             w0e, w0d = p2e / tau, p2d / tau
             We[i], Wd[i] = p0e - w0e, p0d - w0d
@@ -271,19 +272,32 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
 if AVAILABLE:
     _newton = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)(_newton)
 step_serial = _jit()(_step)
-step_parallel = _jit(parallel=True)(_step)
+
+#: Positions of `_step`'s arguments that have no sample axis (scalars, the quadrature map, and the
+#: section arrays when all samples share one section: C and consts then).
+_SHARED = frozenset({0, 1, 5, 6, 7, 8, 27, 28, 29, 32, 33})
+_C, _CONSTS = 30, 31
+_pool = None
 
 
-def step(*args):
-    """`_step` on the serial or the parallel variant (args as `_step`).
-
-    The parallel one for a large batch called from the main thread only: numba's default
-    (workqueue) threading layer must not be entered by two threads at once, and a caller that
-    runs its own threads (simulate's chunks, a threaded dask worker) parallelises already; the
-    serial variant releases the GIL for them."""
-    eta = args[9]  # (B, n)
-    parallel = eta.shape[0] >= PARALLEL_MIN_BATCH and threading.current_thread() is threading.main_thread()
-    return (step_parallel if parallel else step_serial)(*args)
+def step(*args, per_sample: bool = False):
+    """`_step` (args as there) on one thread, or, for a batch of at least PARALLEL_MIN_BATCH
+    called from the main thread, on one shard of samples per core (the serial kernel releases
+    the GIL). Measured on 64 slender arms, interleaved runs: shards on two threads 1.5x the
+    serial kernel, numba's own parallel loop (prange) no faster than serial, so it is not used.
+    A caller that runs its own threads (simulate's chunks, a threaded dask worker) is left alone."""
+    global _pool
+    B = args[9].shape[0]
+    workers = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)
+    if B < PARALLEL_MIN_BATCH or workers < 2 or threading.current_thread() is not threading.main_thread():
+        return step_serial(*args)
+    if _pool is None:
+        _pool = ThreadPoolExecutor(workers, thread_name_prefix="rotbeam-kernel")
+    cuts = np.linspace(0, B, workers + 1).astype(int)
+    shared = _SHARED if per_sample else _SHARED | {_C, _CONSTS}
+    shards = [[a if k in shared else a[lo:hi] for k, a in enumerate(args)] for lo, hi in zip(cuts[:-1], cuts[1:])]
+    for f in [_pool.submit(step_serial, *sh) for sh in shards]:
+        f.result()
 
 
 @_jit()

@@ -25,22 +25,15 @@ except ImportError:  # pragma: no cover
 FASTMATH = {"reassoc", "contract", "nsz"}
 
 
-def _jit(parallel=False):
-    """numba.njit, cached on disk (the first import on a machine compiles, about a minute), GIL
-    released; the plain Python function where numba is missing."""
+def _jit():
+    """numba.njit, cached on disk (the first call on a machine compiles, about 30 s for the step),
+    GIL released; the plain Python function where numba is missing."""
     def wrap(f):
         if not AVAILABLE:
             return f
-        return numba.njit(cache=True, nogil=True, parallel=parallel, error_model="numpy", fastmath=FASTMATH)(f)
+        return numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)(f)
 
     return wrap
-
-
-def _prange(n):  # replaced by numba.prange inside compiled code
-    return range(n)
-
-
-prange = numba.prange if AVAILABLE else _prange
 
 
 def sparse_strain_map(strain_map: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

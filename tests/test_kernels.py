@@ -3,7 +3,7 @@
 Two independent implementations of the same arithmetic: each comparison fails if either drifts.
 Runs cover the branches of the step: fixed point (paper beam), Newton with backtracking (the
 slender SlewFlexible arm), breakpoints inside a batch, failure flags (the linear Kane spin-up),
-per-sample sections and the parallel variant (a vector env with a random ply modulus).
+per-sample sections and a batch stepped in shards on threads (a vector env with a random ply modulus).
 """
 from __future__ import annotations
 
@@ -112,7 +112,7 @@ def test_newton_steps_on_the_slender_arm_equal_numpy(monkeypatch):
 
 
 def test_batch_with_per_sample_breakpoints_equals_numpy(monkeypatch):
-    """Nine samples (the parallel variant): compiled uniform steps and numpy substeps at the
+    """Nine samples (stepped in shards): compiled uniform steps and numpy substeps at the
     breakpoints alternate within one run; each sample must still equal the numpy run."""
     config = load_config(overrides=["beam.elements=6"])
     rng = np.random.default_rng(3)
@@ -139,7 +139,7 @@ def test_failure_flags_equal_numpy(monkeypatch):
 
 
 def test_vector_env_with_per_sample_sections_equals_numpy(monkeypatch):
-    """SlewFlexible draws E1 per episode (one section per sample); 8 envs, the parallel variant."""
+    """SlewFlexible draws E1 per episode (one section per sample); 8 envs, stepped in two shards."""
     def run():
         envs = gym.make_vec("rotbeam_env/SlewFlexible-v0", num_envs=8, vectorization_mode="vector_entry_point")
         obs, _ = envs.reset(seed=11)
