@@ -277,7 +277,7 @@ step_serial = _jit()(_step)
 #: section arrays when all samples share one section: C and consts then).
 _SHARED = frozenset({0, 1, 5, 6, 7, 8, 27, 28, 29, 32, 33})
 _C, _CONSTS = 30, 31
-_pool = None
+_pool = None  # (pid, ThreadPoolExecutor) of the shard threads
 
 
 def step(*args, per_sample: bool = False):
@@ -291,12 +291,12 @@ def step(*args, per_sample: bool = False):
     workers = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)
     if B < PARALLEL_MIN_BATCH or workers < 2 or threading.current_thread() is not threading.main_thread():
         return step_serial(*args)
-    if _pool is None:
-        _pool = ThreadPoolExecutor(workers, thread_name_prefix="rotbeam-kernel")
+    if _pool is None or _pool[0] != os.getpid():  # (a forked child inherits no worker threads)
+        _pool = (os.getpid(), ThreadPoolExecutor(workers, thread_name_prefix="rotbeam-kernel"))
     cuts = np.linspace(0, B, workers + 1).astype(int)
     shared = _SHARED if per_sample else _SHARED | {_C, _CONSTS}
     shards = [[a if k in shared else a[lo:hi] for k, a in enumerate(args)] for lo, hi in zip(cuts[:-1], cuts[1:])]
-    for f in [_pool.submit(step_serial, *sh) for sh in shards]:
+    for f in [_pool[1].submit(step_serial, *sh) for sh in shards]:
         f.result()
 
 

@@ -179,3 +179,23 @@ def test_model_variants_equal_numpy(monkeypatch, path, overrides, law, t_end):
     for probe in ("tip_v", "tip_u", "tip_v_dot"):
         assert rel_max(getattr(new, probe), getattr(ref, probe)) < 1e-9, probe
     assert new.meta["evaluations"] == ref.meta["evaluations"]
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
+def test_sharded_batch_works_in_a_forked_child():
+    """A child forked after the shard threads exist steps a batch too (it makes its own threads)."""
+    import multiprocessing as mp
+
+    def run(q):
+        envs = gym.make_vec("rotbeam_env/SlewFlexible-v0", num_envs=8, vectorization_mode="vector_entry_point")
+        envs.reset(seed=1)
+        q.put(envs.step(np.zeros((8, 1), np.float32))[0])
+
+    run(parent := mp.get_context("fork").SimpleQueue())  # the parent's shard pool now exists
+    here = parent.get()
+    q = mp.get_context("fork").SimpleQueue()
+    p = mp.get_context("fork").Process(target=run, args=(q,))
+    p.start()
+    p.join(120)
+    assert p.exitcode == 0
+    np.testing.assert_array_equal(q.get(), here)
