@@ -197,5 +197,7 @@ def test_sharded_batch_works_in_a_forked_child():
     p = mp.get_context("fork").Process(target=run, args=(q,))
     p.start()
     p.join(120)
+    if p.is_alive():  # hung: the shard threads it inherited do not exist
+        p.terminate()
     assert p.exitcode == 0
     np.testing.assert_array_equal(q.get(), here)
