@@ -42,6 +42,7 @@ class Core:
         self.target = np.zeros(self.B)  # psi* [rad]
         self.T0 = np.zeros(self.B)  # manoeuvre end [s]
         self.last_action = np.zeros(self.B)
+        self._obs_task = np.zeros((self.B, 2))  # the task's observation entries, set at reset
         self.signals = np.zeros((self.B, 3))  # tip_v [m], tip_v_dot [m/s], root_strain [-] at the interval end
         self.impulse_t = np.full(self.B, np.inf)  # when the tip impulse comes [s]
         self.impulse_J = np.zeros(self.B)  # its size [N s]
@@ -104,6 +105,7 @@ class Core:
             self.target[idx], self.T0[idx] = 4.0 * p["task.A"], 4.0
         else:
             self.target[idx], self.T0[idx] = p["task.psi0"], p["task.T0"]
+        self._obs_task[idx] = np.stack([self.target[idx] / self.psi_s, self.T0[idx] / self.T_s], -1)
         self.t[idx] = 0.0
         self.last_action[idx] = 0.0
         self.signals[idx] = 0.0
@@ -181,8 +183,7 @@ class Core:
         obs[:, 1] = self.plant.omega / self.rate_s
         obs[:, 2] = (self.T0 - self.t) / self.T_s
         obs[:, 3:6] = sig / self._signal_scales
-        obs[:, 6] = self.target / self.psi_s
-        obs[:, 7] = self.T0 / self.T_s
+        obs[:, 6:8] = self._obs_task  # target / psi_s, T0 / T_s: fixed over an episode
         obs[:, 8] = self.last_action
         if self._noise_cols.size and idx.size:
             # one draw per noisy entry from each episode's generator, in MEASURED order

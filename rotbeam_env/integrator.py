@@ -177,7 +177,8 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
             s = self.system
             if self._compiled:
                 self._compiled_jump(w0, a0, w1, a1)
-                self._bps = np.asarray(law.breakpoints(), float).reshape(self.B, -1)
+                bps = law.breakpoints()
+                self._bps = bps if bps.ndim == 2 and bps.dtype == float else np.asarray(bps, float).reshape(self.B, -1)
                 self._t_end, self._w_end, self._a_end = np.full(self.B, float(self.t)), w1, None  # psi' is continuous
                 return
             else:

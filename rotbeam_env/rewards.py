@@ -39,9 +39,17 @@ def effort(action: np.ndarray) -> np.ndarray:
 def reward(w: RewardConfig, dt_over_T: float, *, tip_v, angle_error, rate_, action, after, diverged,
            last=None) -> np.ndarray:
     """The weighted sum above; every signal scaled, shape (B,); `last`: the episode's last interval."""
-    cost = (w.vibration * vibration(tip_v) + w.position * position(angle_error, after)
-            + w.rate * rate(rate_, after) + w.effort * effort(action))
-    r = -dt_over_T * cost - w.divergence * diverged.astype(float)
+    cost = w.vibration * vibration(tip_v)
+    if w.position:  # (terms of zero weight are skipped: every signal here is finite)
+        cost = cost + w.position * position(angle_error, after)
+    if w.rate:
+        cost = cost + w.rate * rate(rate_, after)
+    if w.effort:
+        cost = cost + w.effort * effort(action)
+    r = -dt_over_T * cost
+    if w.divergence:
+        r = r - w.divergence * diverged
+
     if w.final and last is not None:
         r = r - w.final * (position(angle_error, last) + rate(rate_, last))
     return r
