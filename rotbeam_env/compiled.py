@@ -75,8 +75,9 @@ class CompiledStep:
 
         The state arrays are C-contiguous by construction (the kernel and the numpy path both
         make new contiguous arrays; resets write in place), so they are passed as they are."""
-        d = self._kernel_data()
-        Eh, P0h, P2h, qh = self._kernel_propagators(tau)
+        d = self._kdata if self._kdata is not None else self._kernel_data()
+        props = self._cache.get(("kernel", tau))
+        Eh, P0h, P2h, qh = props if props is not None else self._kernel_propagators(tau)
         w1, a1 = self._hub(float(t1[0]), "left")
         same = self._w_end is not None and self._t_end[0] == t0[0]
         w0 = self._w_end if same else self._hub(float(t0[0]), "right")[0]
@@ -105,9 +106,12 @@ class CompiledStep:
         self.eta, self.deta, self._r0 = eta1, deta1, r1
         self._low_dense = None
         if B == 1:
-            st.evaluations += int(counts[0, 0])
-            st.jacobians += int(counts[0, 1])
-            st.newton_samples += int(flags[0, 1])
+            (n_eval, n_jac), (curved, went) = counts[0].tolist(), flags[0].tolist()
+            st.evaluations += n_eval
+            st.jacobians += n_jac
+            st.newton_samples += went
+            st.substeps += 1
+            return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if curved else None)
         else:
             st.evaluations += int(counts[:, 0].max())  # as the batched numpy path counts them
             st.jacobians += int(counts[:, 1].sum())

@@ -332,15 +332,18 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
         out = np.full((out_times.size, self.B, len(self.probe_names)), np.nan)
         bps = self._bps
         eps = 1e-12 * max(1.0, abs(t_target))
-        k_next = int(np.searchsorted(out_times, self.t + eps, side="left"))
+        K = out_times.size
+        # (the searches are skipped when every output lies ahead, the usual case)
+        k_next = 0 if not K or out_times[0] > self.t + eps else int(np.searchsorted(out_times, self.t + eps, side="left"))
         t_start = self.t
         n_steps = max(int(np.ceil((t_target - t_start) / self.h - 1e-6)), 0)
         for i in range(n_steps):
             # global step nodes from the start (no drift); the last one is t_target exactly
             T1 = t_target if i == n_steps - 1 else t_start + (i + 1) * self.h
             cur = np.full(self.B, self.t)
-            k_end = int(np.searchsorted(out_times, T1 + eps, side="right"))
-            ks = np.arange(k_next, k_end)
+            k_end = K if not K or out_times[-1] <= T1 + eps else int(np.searchsorted(out_times, T1 + eps, side="right"))
+            ks = range(k_next, k_end)
+            sl = slice(k_next, k_end)
             if not bps.size or not ((bps > self.t + eps) & (bps <= T1 + eps)).any():
                 # no breakpoint in this step for any sample: one substep of all (the common case)
                 end = np.full(self.B, T1)
@@ -348,10 +351,10 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
                 if self._compiled and T1 > self.t:
                     st = self._compiled_substep(cur, end, T1 - self.t)
                 else:
-                    offsets = np.round(out_times[ks] - self.t, 12) if (uniform and ks.size) else None
+                    offsets = np.round(out_times[sl] - self.t, 12) if (uniform and len(ks)) else None
                     st = self._substep(cur, end, offsets)
-                if ks.size and uniform:
-                    out[k_next:k_end] = self._dense_uniform(st, out_times[k_next:k_end])
+                if len(ks) and uniform:
+                    out[sl] = self._dense_uniform(st, out_times[sl])
                 else:
                     for k in ks:
                         out[k] = self._dense(st, out_times[k])
@@ -364,10 +367,10 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
                 nxt = np.where(cur >= T1 - eps, cur, nxt)  # samples already at the step end wait
                 done = nxt
                 uniform = np.all(cur == self.t) and np.all(done == T1) and abs(T1 - self.t - self.h) <= eps
-                offsets = np.round(out_times[ks] - self.t, 12) if (uniform and ks.size) else None
+                offsets = np.round(out_times[sl] - self.t, 12) if (uniform and len(ks)) else None
                 st = self._substep(cur, nxt, offsets)
-                if ks.size and uniform:
-                    out[ks] = self._dense_uniform(st, out_times[ks])
+                if len(ks) and uniform:
+                    out[sl] = self._dense_uniform(st, out_times[sl])
                 else:
                     for k in ks:
                         inside = (out_times[k] > cur + eps) & (out_times[k] <= done + eps) & (done > cur)
