@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import randomize, rewards
+from . import kernels, randomize, rewards
 from .env_config import EnvConfig
 from .plant import Plant, fibre_distance
 
@@ -77,6 +77,7 @@ class Core:
         m = int(np.ceil(cfg.control.dt / cfg.control.record_dt - 1e-9)) + 1
         self._rec_offsets = cfg.control.record_dt * np.arange(1, m + 1)[:, None]  # recording instants in an interval
         self._t_last = cfg.max_episode_steps * cfg.control.dt - 1e-9  # the last interval ends here [s]
+        self._compiled = self.plant.stepper._compiled  # the metrics follow the integrator's path
         self._max_v = cfg.limits.max_deflection * p.beam.length  # tip deflection that ends an episode [m]
 
     @property
@@ -157,14 +158,19 @@ class Core:
         return r, newly.copy()
 
     def _accumulate(self, rec: np.ndarray, t_rec: np.ndarray) -> None:
-        """Running metrics from the recorded instants of the interval (m, B)."""
+        """Running metrics from the recorded instants of the interval (m, B) (compiled where the
+        integrator's kernels are: `kernels.accumulate`, the same arithmetic per instant)."""
+        m = self.m
+        if self._compiled:
+            kernels.accumulate(rec, t_rec, self.T0, float(self.cfg.settle), m["peak_tip"], m["peak_strain"],
+                               m["res_sq"], m["res_time"], m["res_peak"], m["max_abs"])
+            return
         av = np.abs(_finite(rec[..., 0]))
         ae = np.abs(_finite(rec[..., 2]))
         T0 = self.T0[None, :] + 1e-9
         during = t_rec <= T0
         settling = ~during & (t_rec <= T0 + self.cfg.settle)
         sv = av * settling  # (|v| >= 0 and finite: the product masks like np.where)
-        m = self.m
         m["peak_tip"] = np.maximum(m["peak_tip"], (av * during).max(0))
         m["peak_strain"] = np.maximum(m["peak_strain"], (ae * during).max(0))
         m["res_sq"] += (sv * sv).sum(0)

@@ -363,3 +363,29 @@ def dense_uniform(W, Wk, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, ve
         Wk, kappa = np.zeros((1, 1, 1)), np.zeros((1, 1))
     _dense_uniform_kernel(W, Wk, has, eta0, deta0, r0, r1, kappa, k_low, c, offsets, float(h), P, vel, out)
     return out
+
+
+# -- the environment's running metrics (core.Core._accumulate) --------------------------------------
+@_jit()
+def accumulate(rec, t_rec, T0, settle, peak_tip, peak_strain, res_sq, res_time, res_peak, max_abs):
+    """Fold the recorded instants of one interval, rec (m, B, 3) at times t_rec (m, B), into the
+    running metrics (B,) in place: peaks during the manoeuvre (t <= T0), the residual's sum of
+    squares, count and peak over the settling window (T0, T0 + settle], the largest |tip_v|.
+    Non-finite records (a failed sample) count as 0."""
+    m, B = rec.shape[0], rec.shape[1]
+    for b in range(B):
+        T = T0[b] + 1e-9
+        for k in range(m):
+            v, e = rec[k, b, 0], rec[k, b, 2]
+            av = abs(v) if math.isfinite(v) else 0.0
+            ae = abs(e) if math.isfinite(e) else 0.0
+            t = t_rec[k, b]
+            if t <= T:
+                peak_tip[b] = max(peak_tip[b], av)
+                peak_strain[b] = max(peak_strain[b], ae)
+            elif t <= T + settle:
+                res_sq[b] += av * av
+                res_time[b] += 1.0
+                res_peak[b] = max(res_peak[b], av)
+            max_abs[b] = max(max_abs[b], av)
+

@@ -201,3 +201,20 @@ def test_sharded_batch_works_in_a_forked_child():
         p.terminate()
     assert p.exitcode == 0
     np.testing.assert_array_equal(q.get(), here)
+
+
+def test_episode_metrics_equal_numpy(monkeypatch):
+    """A whole SlewFlexible episode (impulse, settling window) on both paths: the running metrics
+    (kernels.accumulate against Core's numpy fold) and the rewards agree."""
+    def run():
+        env = gym.make("rotbeam_env/SlewFlexible-v0")
+        env.reset(seed=5, options={"params": {"task.T0": 1.4}})
+        actions = np.random.default_rng(6).uniform(-0.4, 0.4, (env.unwrapped.config.max_episode_steps, 1))
+        rewards = [env.step(a.astype(np.float32))[1] for a in actions]
+        return env.unwrapped.metrics(), np.array(rewards)
+
+    (m_ref, r_ref), (m_new, r_new) = _both(monkeypatch, run)
+    assert m_ref["residual_rms"] > 0 and m_ref["peak_tip_deflection"] > 0
+    for k in m_ref:
+        assert m_new[k] == pytest.approx(m_ref[k], rel=1e-8, abs=1e-15), k
+    np.testing.assert_allclose(r_new, r_ref, rtol=1e-8, atol=1e-12)
