@@ -15,7 +15,9 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .config import Config, section_properties
+from . import kernels
 from .integrator import Stepper, modal_system
+from .laws import make_law
 from .model import BeamModel, build_model
 
 #: Largest section rotation / slope [rad] inside the validated range. Near 1 % tip deflection
@@ -119,6 +121,20 @@ class Simulation:
         }
 
 
+def _load_kernels(config: Config, model: BeamModel, k_v, k_theta, alpha) -> float:
+    """Load (on a first run: compile) the compiled step before the timed integration, by one step
+    of one sample at rest; the wall time it took [s] (0 when already loaded in this process).
+    The load is a one-time cost of the process, not integration time (`Simulation.wall_s`)."""
+    if not kernels.enabled() or kernels.step_serial.signatures:
+        return 0.0
+    t0 = time.perf_counter()
+    system = modal_system(model, k_v, k_theta, alpha, tuple(config.damping.zeta))
+    h = step_size(config, 1e-3)
+    stepper = Stepper(model=model, system=system, law=make_law("constant", omega=0.0), h=h, probes=probes(model))
+    stepper.advance(h, [h])
+    return time.perf_counter() - t0
+
+
 def simulate(
     config: Config,
     law,
@@ -162,6 +178,7 @@ def simulate(
         from tqdm import tqdm
 
         bar = tqdm(total=n_steps * B, unit="sample-step", desc="simulate", leave=False, unit_scale=True)
+    load_s = _load_kernels(config, model, k_v[0], k_theta[0], alpha[0])
     start = time.perf_counter()
 
     def run(idx: np.ndarray):
@@ -204,7 +221,7 @@ def simulate(
         failed=failed, diverged=diverged, t_fail=t_fail,
         max_slope=stat("max_slope"), max_rotation=stat("max_rotation"), q_norm2_integral=stat("q_norm2_integral"),
         wall_s=wall, steps=steppers[0].stats.steps, dt=h,
-        meta={"substeps": total("substeps"), "evaluations": total("evaluations"),
+        meta={"substeps": total("substeps"), "evaluations": total("evaluations"), "kernel_load_s": load_s,
               "newton_sample_steps": total("newton_samples"), "jacobians": total("jacobians"), "valid_slope_limit": VALID_SLOPE, "workers": len(chunks)},
     )
     if not sim.valid[~sim.failed].all():
