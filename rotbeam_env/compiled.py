@@ -38,7 +38,7 @@ class CompiledStep:
 
     def _kernel_data(self) -> dict:
         """The step's constant arrays, contiguous (rebuilt after reset_samples)."""
-        if getattr(self, "_kdata", None) is None:
+        if self._kdata is None:
             s, m = self.system, self.model
             idx, C = kernels.sparse_strain_map(m.strain_map)
             k = m.constants
@@ -61,23 +61,24 @@ class CompiledStep:
     def _kernel_propagators(self, tau: float):
         """High-mode propagators and curvature weights over tau for every sample (cached)."""
         key = ("kernel", tau)
-        if key not in self._cache:
-            p = self._uniform(tau)
-            t = np.full(self.B, tau)
-            q = self._curvature_of(p, self.system.omega**2, self.system.c, t, t)
-            E = np.stack([np.broadcast_to(a, (self.B, self.n)) for a in (p.E00, p.E01, p.E10, p.E11)], axis=1)  # (B, 4, n)
-            self._cache[key] = (_c(E), _c(np.broadcast_to(p.P0, (self.B, self.n, 2))),
-                                _c(np.broadcast_to(p.P2, (self.B, self.n, 2))), _c(q))
-        return self._cache[key]
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        p = self._uniform(tau)
+        t = np.full(self.B, tau)
+        q = self._curvature_of(p, self.system.omega**2, self.system.c, t, t)
+        E = np.stack([np.broadcast_to(a, (self.B, self.n)) for a in (p.E00, p.E01, p.E10, p.E11)], axis=1)  # (B, 4, n)
+        hit = self._cache[key] = (_c(E), _c(np.broadcast_to(p.P0, (self.B, self.n, 2))),
+                                  _c(np.broadcast_to(p.P2, (self.B, self.n, 2))), _c(q))
+        return hit
 
     def _compiled_substep(self, t0: np.ndarray, t1: np.ndarray, tau: float) -> Step:
         """_substep for every sample from t0[0] over tau > 0, in one compiled call.
 
         The state arrays are C-contiguous by construction (the kernel and the numpy path both
         make new contiguous arrays; resets write in place), so they are passed as they are."""
-        d = self._kdata if self._kdata is not None else self._kernel_data()
-        props = self._cache.get(("kernel", tau))
-        Eh, P0h, P2h, qh = props if props is not None else self._kernel_propagators(tau)
+        d = self._kernel_data()
+        Eh, P0h, P2h, qh = self._kernel_propagators(tau)
         w1, a1 = self._hub(float(t1[0]), "left")
         same = self._w_end is not None and self._t_end[0] == t0[0]
         w0 = self._w_end if same else self._hub(float(t0[0]), "right")[0]
@@ -99,23 +100,12 @@ class CompiledStep:
             st.max_slope, st.max_rotation, st.q_norm2_integral, self._q_end,
             eta1, deta1, r1, k_low, kappa, flags, counts,
         )
-        if B < kernels.PARALLEL_MIN_BATCH:
-            kernels.step_serial(*args)
-        else:
-            kernels.step(*args, per_sample=d["per_sample"])
+        kernels.step(*args, per_sample=d["per_sample"])
         self.eta, self.deta, self._r0 = eta1, deta1, r1
         self._low_dense = None
-        if B == 1:
-            (n_eval, n_jac), (curved, went) = counts[0].tolist(), flags[0].tolist()
-            st.evaluations += n_eval
-            st.jacobians += n_jac
-            st.newton_samples += went
-            st.substeps += 1
-            return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if curved else None)
-        else:
-            st.evaluations += int(counts[:, 0].max())  # as the batched numpy path counts them
-            st.jacobians += int(counts[:, 1].sum())
-            st.newton_samples += int(flags[:, 1].sum())
+        st.evaluations += int(counts[:, 0].max())  # as the batched numpy path counts them
+        st.jacobians += int(counts[:, 1].sum())
+        st.newton_samples += int(flags[:, 1].sum())
         st.substeps += 1
         return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if flags[:, 0].any() else None)
 

@@ -77,7 +77,6 @@ class Core:
         m = int(np.ceil(cfg.control.dt / cfg.control.record_dt - 1e-9)) + 1
         self._rec_offsets = cfg.control.record_dt * np.arange(1, m + 1)[:, None]  # recording instants in an interval
         self._t_last = cfg.max_episode_steps * cfg.control.dt - 1e-9  # the last interval ends here [s]
-        self._compiled = self.plant.stepper._compiled  # the metrics follow the integrator's path
         self._max_v = cfg.limits.max_deflection * p.beam.length  # tip deflection that ends an episode [m]
 
     @property
@@ -161,7 +160,7 @@ class Core:
         """Running metrics from the recorded instants of the interval (m, B) (compiled where the
         integrator's kernels are: `kernels.accumulate`, the same arithmetic per instant)."""
         m = self.m
-        if self._compiled:
+        if self.plant.stepper._compiled:  # the metrics follow the integrator's path
             kernels.accumulate(rec, t_rec, self.T0, float(self.cfg.settle), m["peak_tip"], m["peak_strain"],
                                m["res_sq"], m["res_time"], m["res_peak"], m["max_abs"])
             return

@@ -325,6 +325,39 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
         too_far = alive & (np.abs(q1).max(-1) > 10.0 * self.model.length)
         self._fail(np.flatnonzero(too_far), self.t, diverged=True)
 
+    def _substeps_to(self, T1, cur, out, out_times, ks, sl, eps) -> None:
+        """Advance to the step end T1 through every sample's breakpoints on the way (substeps that
+        restart with the law's right limit), writing the outputs `ks` of (t, T1] into out."""
+        bps = self._bps
+        while np.any(cur < T1 - eps):
+            later = np.where(bps > cur[:, None] + eps, bps, np.inf).min(-1, initial=np.inf)
+            # a breakpoint within eps of the step end becomes the step end, exactly, so
+            # that the one-sided law values there are the right ones
+            nxt = np.where(later <= T1 + eps, later, T1)
+            nxt = np.where(cur >= T1 - eps, cur, nxt)  # samples already at the step end wait
+            done = nxt
+            uniform = np.all(cur == self.t) and np.all(done == T1) and abs(T1 - self.t - self.h) <= eps
+            offsets = np.round(out_times[sl] - self.t, 12) if (uniform and len(ks)) else None
+            st = self._substep(cur, nxt, offsets)
+            if len(ks) and uniform:
+                out[sl] = self._dense_uniform(st, out_times[sl])
+            else:
+                for k in ks:
+                    inside = (out_times[k] > cur + eps) & (out_times[k] <= done + eps) & (done > cur)
+                    if inside.any():
+                        out[k] = np.where(inside[:, None], self._dense(st, out_times[k]), out[k])
+            # restart with the right limit of the law where a breakpoint was reached
+            hit = np.any(np.abs(bps - done[:, None]) <= eps, axis=-1) & (done > cur)
+            if hit.any():
+                # psi' is continuous at every breakpoint, only psi'' jumps: the right limit of
+                # rho, and the past value shifted by the same jump (as set_law(continuous)), so
+                # that a law's breakpoint and a zero-order-hold boundary are integrated alike
+                r_right, _ = self.rho(self._hub(done, "right"), self.eta, self.deta)
+                jump = np.where(hit[:, None] & ~self.failed[:, None], r_right - self._r0, 0.0)
+                self._r0 = self._r0 + jump
+                self._r_prev = self._r_prev + jump
+            cur = np.where(done >= T1 - eps, T1, done)
+
     # -- public -----------------------------------------------------------------------------
     def advance(self, t_target: float, out_times=(), callback: Callable | None = None) -> np.ndarray:
         """Integrate to t_target [s]; probes at `out_times` in (t, t_target], shape (K, B, n_p)."""
@@ -358,35 +391,8 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
                 else:
                     for k in ks:
                         out[k] = self._dense(st, out_times[k])
-                cur = None
-            while cur is not None and np.any(cur < T1 - eps):
-                later = np.where(bps > cur[:, None] + eps, bps, np.inf).min(-1, initial=np.inf)
-                # a breakpoint within eps of the step end becomes the step end, exactly, so
-                # that the one-sided law values there are the right ones
-                nxt = np.where(later <= T1 + eps, later, T1)
-                nxt = np.where(cur >= T1 - eps, cur, nxt)  # samples already at the step end wait
-                done = nxt
-                uniform = np.all(cur == self.t) and np.all(done == T1) and abs(T1 - self.t - self.h) <= eps
-                offsets = np.round(out_times[sl] - self.t, 12) if (uniform and len(ks)) else None
-                st = self._substep(cur, nxt, offsets)
-                if len(ks) and uniform:
-                    out[sl] = self._dense_uniform(st, out_times[sl])
-                else:
-                    for k in ks:
-                        inside = (out_times[k] > cur + eps) & (out_times[k] <= done + eps) & (done > cur)
-                        if inside.any():
-                            out[k] = np.where(inside[:, None], self._dense(st, out_times[k]), out[k])
-                # restart with the right limit of the law where a breakpoint was reached
-                hit = np.any(np.abs(bps - done[:, None]) <= eps, axis=-1) & (done > cur)
-                if hit.any():
-                    # psi' is continuous at every breakpoint, only psi'' jumps: the right limit of
-                    # rho, and the past value shifted by the same jump (as set_law(continuous)), so
-                    # that a law's breakpoint and a zero-order-hold boundary are integrated alike
-                    r_right, _ = self.rho(self._hub(done, "right"), self.eta, self.deta)
-                    jump = np.where(hit[:, None] & ~self.failed[:, None], r_right - self._r0, 0.0)
-                    self._r0 = self._r0 + jump
-                    self._r_prev = self._r_prev + jump
-                cur = np.where(done >= T1 - eps, T1, done)
+            else:
+                self._substeps_to(T1, cur, out, out_times, ks, sl, eps)
             k_next = k_end
             self.t = T1
             self.stats.steps += 1

@@ -142,7 +142,8 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
         newton[bi] = not converged
         if not converged:
             ok, used, jacs = _newton(bi, w1[bi], a1[bi], be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
-                               nonlinear, quartic, idx, C, consts, weights, sec, LU, piv, J_ok, rtol, max_newton)
+                               nonlinear, quartic, idx, C, consts, weights, sec, LU, piv, J_ok, rtol, max_newton,
+                               r, q, f, s, g, e1, d1)
             ne += used
             evals[bi, 1] = jacs
             if not ok and not failed[bi]:
@@ -195,19 +196,13 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
 
 
 def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C,
-            consts, weights, sec, LU, piv, J_ok, rtol, max_newton):
+            consts, weights, sec, LU, piv, J_ok, rtol, max_newton, r, q, f, s, g, e1, d1):
     """newton.ChordNewton._newton for one sample, from the predictor rs; r1 is overwritten. The
-    chord matrix is kept as LU factors (LU, piv) rather than an inverse: a third of the work."""
+    chord matrix is kept as LU factors (LU, piv) rather than an inverse: a third of the work.
+    r, q, f, s, g, e1, d1: the caller's scratch (overwritten)."""
     n = be.shape[0]
     nf = Phi.shape[1]
-    r = np.empty(n)
-    q = np.empty(nf)
     qt = np.empty(nf)
-    f = np.empty(nf)
-    s = np.empty(4)
-    g = np.empty(4)
-    e1 = np.empty(n)
-    d1 = np.empty(n)
     R = np.empty(n)
     Rt = np.empty(n)
     dr = np.empty(n)
@@ -278,6 +273,8 @@ step_serial = _jit()(_step)
 _SHARED = frozenset({0, 1, 5, 6, 7, 8, 27, 28, 29, 32, 33})
 _C, _CONSTS = 30, 31
 _pool = None  # (pid, ThreadPoolExecutor) of the shard threads
+#: Shards of a large batch: one per core this process may use, at most two (as measured)
+_WORKERS = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)
 
 
 def step(*args, per_sample: bool = False):
@@ -288,9 +285,9 @@ def step(*args, per_sample: bool = False):
     A caller that runs its own threads (simulate's chunks, a threaded dask worker) is left alone."""
     global _pool
     B = args[9].shape[0]
-    workers = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)
-    if B < PARALLEL_MIN_BATCH or workers < 2 or threading.current_thread() is not threading.main_thread():
+    if B < PARALLEL_MIN_BATCH or _WORKERS < 2 or threading.current_thread() is not threading.main_thread():
         return step_serial(*args)
+    workers = _WORKERS
     if _pool is None or _pool[0] != os.getpid():  # (a forked child inherits no worker threads)
         _pool = (os.getpid(), ThreadPoolExecutor(workers, thread_name_prefix="rotbeam-kernel"))
     cuts = np.linspace(0, B, workers + 1).astype(int)
