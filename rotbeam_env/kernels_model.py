@@ -6,7 +6,10 @@ them). Shapes as in `kernels`: B samples, n modes, P quadrature points, m dofs p
 """
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -23,6 +26,37 @@ except ImportError:  # pragma: no cover
 #: LLVM may reassociate sums (so that the dot products vectorise) and fuse multiply-adds; it may
 #: not assume finite values: the step tests for NaN and inf to flag diverging samples.
 FASTMATH = {"reassoc", "contract", "nsz"}
+
+
+def _guard_cache(here: Path | None = None) -> None:
+    """Delete the kernels' cached machine code when any of their sources has changed.
+
+    numba keys a cached function by its own source file only, so a cached `kernels._step` would
+    keep running its compiled copy of a helper from this file after the helper has changed
+    (numba's documented limitation: callees in other files are not tracked). The sources are
+    fingerprinted together; on a new fingerprint the cache files of both modules go, before
+    any is loaded. Where the package directory is read-only, numba caches elsewhere and the
+    installed sources cannot change anyway."""
+    here = Path(__file__).resolve().parent if here is None else here  # (a directory: tests)
+    sources = [here / name for name in ("kernels_model.py", "kernels.py")]
+    try:
+        digest = hashlib.sha256(b"".join(f.read_bytes() for f in sources)).hexdigest()
+        cache = here / "__pycache__"
+        stamp = cache / "rotbeam_kernels.fingerprint"
+        if stamp.exists() and stamp.read_text() == digest:
+            return
+        for f in cache.glob("kernels*.nb[ic]") if cache.exists() else ():
+            f.unlink(missing_ok=True)
+        cache.mkdir(exist_ok=True)
+        tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
+        tmp.write_text(digest)
+        os.replace(tmp, stamp)
+    except OSError:
+        pass
+
+
+if AVAILABLE:
+    _guard_cache()
 
 
 def _jit():
@@ -132,14 +166,24 @@ def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, id
     if nonlinear:
         EA, EI, EI4, GA, GI = consts[sec, 0], consts[sec, 1], consts[sec, 2], consts[sec, 3], consts[sec, 4]
         f[:] = 0.0
+        m = idx.shape[1]
         for p in range(idx.shape[0]):
-            _point_strains(p, sec, q, idx, C, s)
-            _gradient(s[0], s[1], s[2], s[3], EA, EI, EI4, GA, GI, quartic, g)
-            for j in range(idx.shape[1]):
-                y = 0.0
-                for a in range(4):
-                    y += C[sec, p, a, j] * g[a]
-                f[idx[p, j]] += weights[p] * y
+            # the point's strains from its dofs, the energy gradient, and back onto the dofs, on
+            # row views of the point's coefficients (4D indexing in the inner loops costs 1.5x)
+            ip = idx[p]
+            c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
+            s0 = s1 = s2 = s3 = 0.0
+            for j in range(m):
+                x = q[ip[j]]
+                s0 += c0[j] * x
+                s1 += c1[j] * x
+                s2 += c2[j] * x
+                s3 += c3[j] * x
+            _gradient(s0, s1, s2, s3, EA, EI, EI4, GA, GI, quartic, g)
+            wp = weights[p]
+            g0, g1, g2, g3 = wp * g[0], wp * g[1], wp * g[2], wp * g[3]
+            for j in range(m):
+                f[ip[j]] += c0[j] * g0 + c1[j] * g1 + c2[j] * g2 + c3[j] * g3
         for j in range(f.shape[0]):  # r -= Phi^T f, row by row of Phi (no stored transpose: memory)
             fj = f[j]
             for i in range(n):
@@ -169,28 +213,48 @@ def _norm_w(omega, bi, We, Wd, x):
 @_jit()
 def _lu(J, LU, piv):
     """LU = P J by Doolittle with partial pivoting (row k swapped with piv[k]); NaN factors where a
-    pivot is exactly zero (singular), so that a solve gives NaN, as an inverse would."""
+    pivot is exactly zero (singular), so that a solve gives NaN, as an inverse would. Four rows
+    are eliminated per pass over the pivot row (one load of it for four updates): measured on
+    26 x 26, 8.8 -> 5.0 us."""
     n = J.shape[0]
-    LU[:, :] = J
+    for i in range(n):
+        for j in range(n):
+            LU[i, j] = J[i, j]
     for k in range(n):
         p, best = k, abs(LU[k, k])
         for i in range(k + 1, n):
-            if abs(LU[i, k]) > best:
-                p, best = i, abs(LU[i, k])
+            a = abs(LU[i, k])
+            if a > best:
+                p, best = i, a
         piv[k] = p
         if best == 0.0:
             LU[:, :] = np.nan
+            for i in range(k, n):  # (valid row indices for the solve, which then gives NaN)
+                piv[i] = i
             return
         if p != k:
             for j in range(n):
-                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
+                t = LU[k, j]
+                LU[k, j] = LU[p, j]
+                LU[p, j] = t
         inv = 1.0 / LU[k, k]
-        for i in range(k + 1, n):
-            f = LU[i, k] * inv
-            LU[i, k] = f
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    LU[i, j] -= f * LU[k, j]
+        i = k + 1
+        while i + 3 < n:
+            f0, f1, f2, f3 = LU[i, k] * inv, LU[i + 1, k] * inv, LU[i + 2, k] * inv, LU[i + 3, k] * inv
+            LU[i, k], LU[i + 1, k], LU[i + 2, k], LU[i + 3, k] = f0, f1, f2, f3
+            for j in range(k + 1, n):
+                u = LU[k, j]
+                LU[i, j] -= f0 * u
+                LU[i + 1, j] -= f1 * u
+                LU[i + 2, j] -= f2 * u
+                LU[i + 3, j] -= f3 * u
+            i += 4
+        while i < n:
+            f0 = LU[i, k] * inv
+            LU[i, k] = f0
+            for j in range(k + 1, n):
+                LU[i, j] -= f0 * LU[k, j]
+            i += 1
 
 
 @_jit()
@@ -228,30 +292,37 @@ def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, id
     for i in range(shift.shape[1]):
         D[i, i] += shift[bi, i]
     if nonlinear:
-        # K_nl(q) assembled point by point over the point's dofs (C_p^T H_p C_p, m x m), then
+        # K_nl(q) assembled point by point over the point's dofs (C_p^T H_p C_p, m x m, on row
+        # views of the coefficients: 1.6x faster than 4D indexing), then
         # Phi^T K_nl Phi by two small GEMMs
         EA, EI, EI4, GA, GI = consts[sec, 0], consts[sec, 1], consts[sec, 2], consts[sec, 3], consts[sec, 4]
         nf = Phi.shape[1]
         m = idx.shape[1]
         K = np.zeros((nf, nf))
-        s = np.empty(4)
         H = np.empty((4, 4))
-        HC = np.empty((4, m))
+        h0, h1, h2, h3 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
         for p in range(idx.shape[0]):
-            _point_strains(p, sec, q, idx, C, s)
-            _hessian(s[0], s[1], s[2], s[3], EA, EI, EI4, GA, GI, quartic, H)
-            for a in range(4):
-                for j in range(m):
-                    y = 0.0
-                    for e in range(4):
-                        y += H[a, e] * C[sec, p, e, j]
-                    HC[a, j] = weights[p] * y
+            ip = idx[p]
+            c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
+            s0 = s1 = s2 = s3 = 0.0
+            for j in range(m):
+                x = q[ip[j]]
+                s0 += c0[j] * x
+                s1 += c1[j] * x
+                s2 += c2[j] * x
+                s3 += c3[j] * x
+            _hessian(s0, s1, s2, s3, EA, EI, EI4, GA, GI, quartic, H)
+            wp = weights[p]
+            for j in range(m):  # (w H C_p), row by row of H
+                h0[j] = wp * (H[0, 0] * c0[j] + H[0, 1] * c1[j] + H[0, 2] * c2[j] + H[0, 3] * c3[j])
+                h1[j] = wp * (H[1, 0] * c0[j] + H[1, 1] * c1[j] + H[1, 2] * c2[j] + H[1, 3] * c3[j])
+                h2[j] = wp * (H[2, 0] * c0[j] + H[2, 1] * c1[j] + H[2, 2] * c2[j] + H[2, 3] * c3[j])
+                h3[j] = wp * (H[3, 0] * c0[j] + H[3, 1] * c1[j] + H[3, 2] * c2[j] + H[3, 3] * c3[j])
             for i in range(m):
+                a0, a1, a2, a3 = c0[i], c1[i], c2[i], c3[i]
+                row = K[ip[i]]
                 for j in range(m):
-                    y = 0.0
-                    for a in range(4):
-                        y += C[sec, p, a, i] * HC[a, j]
-                    K[idx[p, i], idx[p, j]] += y
+                    row[ip[j]] += a0 * h0[j] + a1 * h1[j] + a2 * h2[j] + a3 * h3[j]
         # D -= Phi^T K Phi: K is banded (a point couples one element's dofs), KPhi first
         KP = np.zeros((nf, n))
         for i in range(nf):

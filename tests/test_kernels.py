@@ -30,6 +30,48 @@ def rel_max(x, ref) -> float:
 
 
 # ------------------------------------------------------------------------------------------ pieces
+@pytest.mark.parametrize("n", [2, 3, 5, 8, 26])
+def test_lu_solve_equals_numpy_solve(n):
+    """The four-row elimination (and its remainder rows) with partial pivoting: a matrix whose
+    leading pivot is zero needs the row swaps."""
+    rng = np.random.default_rng(n)
+    J = rng.normal(size=(n, n)) + 0.1 * np.eye(n)
+    J[0, 0] = 0.0
+    b = rng.normal(size=n)
+    LU, piv, x = np.empty((n, n)), np.empty(n, np.int64), np.empty(n)
+    kernels._lu(J, LU, piv)
+    kernels._lu_solve(LU, piv, b, x)
+    assert np.allclose(x, np.linalg.solve(J, b), rtol=1e-10, atol=1e-12 * np.abs(x).max())
+
+
+def test_lu_of_a_singular_matrix_gives_nan():
+    J = np.ones((4, 4))
+    LU, piv, x = np.empty((4, 4)), np.empty(4, np.int64), np.empty(4)
+    kernels._lu(J, LU, piv)
+    kernels._lu_solve(LU, piv, np.ones(4), x)
+    assert np.isnan(x).all()
+
+
+def test_changed_kernel_source_clears_the_cached_machine_code(tmp_path):
+    """numba tracks only a function's own file: the guard drops every kernel cache file when any
+    kernel source changes, and keeps them while none does."""
+    from rotbeam_env.kernels_model import _guard_cache
+
+    for name in ("kernels_model.py", "kernels.py"):
+        (tmp_path / name).write_text(f"# {name}\n")
+    cache = tmp_path / "__pycache__"
+    _guard_cache(tmp_path)
+    stale = [cache / "kernels._step-1.py311.nbi", cache / "kernels_model._rho-2.py311.1.nbc"]
+    for f in stale:
+        f.write_bytes(b"machine code")
+    _guard_cache(tmp_path)  # sources unchanged: kept
+    assert all(f.exists() for f in stale)
+    (tmp_path / "kernels_model.py").write_text("# a changed helper\n")
+    _guard_cache(tmp_path)
+    assert not any(f.exists() for f in stale)
+    assert (cache / "rotbeam_kernels.fingerprint").exists()
+
+
 @pytest.mark.parametrize("quartic", [True, False])
 def test_point_gradient_and_hessian_equal_strain_energy(quartic):
     rng = np.random.default_rng(1)
