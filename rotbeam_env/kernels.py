@@ -59,22 +59,24 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
     B, n = eta.shape
     k = shift.shape[1]
     nf = Phi.shape[1]
+    # per-sample scratch, allocated once per call (every entry is written before it is read)
+    We = np.empty(n)  # W_eta, W_eta': weights of r1 in the end state
+    Wd = np.empty(n)
+    be = np.empty(n)  # the end state without r1
+    bd = np.empty(n)
+    kk = np.empty(n)  # kappa_known
+    pm = np.empty(8)
+    q2 = np.empty(2)
+    r = np.empty(n)
+    q = np.empty(nf)
+    f = np.empty(nf)
+    s = np.empty(4)
+    g = np.empty(4)
+    e1 = np.empty(n)
+    d1 = np.empty(n)
+    rs = np.empty(n)  # the predictor: rho extrapolated linearly
     for bi in range(B):
         sec = bi if per_sample else 0
-        We = np.empty(n)  # W_eta, W_eta': weights of r1 in the end state
-        Wd = np.empty(n)
-        be = np.empty(n)  # the end state without r1
-        bd = np.empty(n)
-        kk = np.empty(n)  # kappa_known
-        pm = np.empty(8)
-        q2 = np.empty(2)
-        r = np.empty(n)
-        q = np.empty(nf)
-        f = np.empty(nf)
-        s = np.empty(4)
-        g = np.empty(4)
-        e1 = np.empty(n)
-        d1 = np.empty(n)
         mean_w2 = (w0[bi] ** 2 + w0[bi] * w1[bi] + w1[bi] ** 2) / 3.0
         for j in range(k):  # the low modes' stiffness carries this step's mean psi'^2 (g - 1)
             new = mean_w2 * g1[bi, j]
@@ -110,7 +112,6 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
                 We[i] += 0.5 * qe
                 Wd[i] += 0.5 * qd
         r1 = r1_out[bi]
-        rs = np.empty(n)  # the predictor: rho extrapolated linearly
         for i in range(n):
             rs[i] = r0[bi, i] + slope * (r0[bi, i] - r_prev[bi, i])
             r1[i] = rs[i]
@@ -272,28 +273,31 @@ step_serial = _jit()(_step)
 #: section arrays when all samples share one section: C and consts then).
 _SHARED = frozenset({0, 1, 5, 6, 7, 8, 27, 28, 29, 32, 33})
 _C, _CONSTS = 30, 31
-_pool = None  # (pid, ThreadPoolExecutor) of the shard threads
-#: Shards of a large batch: one per core this process may use, at most two (as measured)
+_pool = None  # (pid, ThreadPoolExecutor) of the helper threads
+#: Threads on a large batch: one per core this process may use, at most two (as measured)
 _WORKERS = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)
 
 
 def step(*args, per_sample: bool = False):
     """`_step` (args as there) on one thread, or, for a batch of at least PARALLEL_MIN_BATCH
-    called from the main thread, on one shard of samples per core (the serial kernel releases
-    the GIL). Measured on 64 slender arms, interleaved runs: shards on two threads 1.5x the
-    serial kernel, numba's own parallel loop (prange) no faster than serial, so it is not used.
-    A caller that runs its own threads (simulate's chunks, a threaded dask worker) is left alone."""
+    called from the main thread, as one shard of samples per core: the main thread steps the
+    first itself while helper threads step the others (the serial kernel releases the GIL).
+    A caller that runs its own threads (simulate's chunks, a threaded dask worker) is left alone.
+    Measured on 64 slender arms, interleaved runs: two shards 1.5x the serial kernel (a helper
+    thread wakes 0.1-0.7 ms late on this VM; finer chunks shared between the threads were no
+    faster); numba's own parallel loop (prange) no faster than serial, so it is not used."""
     global _pool
     B = args[9].shape[0]
     if B < PARALLEL_MIN_BATCH or _WORKERS < 2 or threading.current_thread() is not threading.main_thread():
         return step_serial(*args)
-    workers = _WORKERS
     if _pool is None or _pool[0] != os.getpid():  # (a forked child inherits no worker threads)
-        _pool = (os.getpid(), ThreadPoolExecutor(workers, thread_name_prefix="rotbeam-kernel"))
-    cuts = np.linspace(0, B, workers + 1).astype(int)
+        _pool = (os.getpid(), ThreadPoolExecutor(_WORKERS - 1, thread_name_prefix="rotbeam-kernel"))
+    cuts = np.linspace(0, B, _WORKERS + 1).astype(int)
     shared = _SHARED if per_sample else _SHARED | {_C, _CONSTS}
     shards = [[a if k in shared else a[lo:hi] for k, a in enumerate(args)] for lo, hi in zip(cuts[:-1], cuts[1:])]
-    for f in [_pool[1].submit(step_serial, *sh) for sh in shards]:
+    helpers = [_pool[1].submit(step_serial, *sh) for sh in shards[1:]]
+    step_serial(*shards[0])
+    for f in helpers:
         f.result()
 
 
