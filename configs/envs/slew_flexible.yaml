@@ -9,7 +9,7 @@ plant:
   set:
     - beam.length=3.5
     - beam.hub_radius=0.35
-    - beam.elements=8
+    - beam.elements=8   # linear modes converged; non-linear peaks ~7 % low (membrane locking): benchmarks/mesh.py
     - section.width=0.01
     - section.height=0.03
     - section.wall=0.001
