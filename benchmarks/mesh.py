@@ -24,14 +24,15 @@ from rotbeam_env.registration import ENVS
 from rotbeam_env.vector_env import RotbeamVectorEnv
 
 ENV = "rotbeam_env/SlewFlexible-v0"
-METRICS = ("peak_tip_deflection", "residual_rms", "residual_peak")
+METRICS = ("peak_tip_deflection", "residual_rms", "residual_peak", "peak_root_strain")
 
 
-def config_with(elements: int):
-    """The SlewFlexible-v0 config with beam.elements replaced."""
+def config_with(elements: int, membrane: str = "point"):
+    """The SlewFlexible-v0 config with beam.elements (and model.membrane) replaced."""
     preset = ENVS[ENV]
     items = yaml.safe_load((ENV_CONFIG_DIR / f"{preset}.yaml").read_text())["plant"]["set"]
-    items = [s for s in items if not s.startswith("beam.elements")] + [f"beam.elements={elements}"]
+    items = [s for s in items if not s.startswith("beam.elements")] + [f"beam.elements={elements}",
+                                                                        f"model.membrane={membrane}"]
     return load_env_config(preset, {"plant": {"set": items}})
 
 
@@ -53,23 +54,29 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=32)
     ap.add_argument("--elements", type=int, nargs="+", default=[8, 12, 16, 24, 32])
+    ap.add_argument("--membrane", choices=["point", "average", "both"], default="both",
+                    help="model.membrane of the meshes (average: the numpy path, slower); the reference "
+                         "is the finest pointwise mesh")
     args = ap.parse_args()
+    kinds = ["point", "average"] if args.membrane == "both" else [args.membrane]
     rows = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # (the validity warnings of the coarse meshes' peaks)
-        for ne in args.elements:
-            cfg = config_with(ne)
-            wall, n, f1 = step_wall(cfg)
-            res = {p: evaluate(cfg, p, args.episodes, 0, batch=args.episodes).summary() for p in ("eq39", "zvd")}
-            rows[ne] = (n, f1, wall, {p: {k: float(m[k]["mean"]) for k in METRICS} for p, m in res.items()})
-    fine = rows[max(rows)][3]
+        for kind in kinds:
+            for ne in args.elements:
+                cfg = config_with(ne, kind)
+                wall, n, f1 = step_wall(cfg)
+                res = {p: evaluate(cfg, p, args.episodes, 0, batch=args.episodes).summary() for p in ("eq39", "zvd")}
+                rows[kind, ne] = (n, f1, wall, {p: {k: float(m[k]["mean"]) for k in METRICS} for p, m in res.items()})
+    ref = (kinds[0], max(args.elements))
+    fine = rows[ref][3]
     print(f"{ENV}: metrics [mm] against the mesh ({args.episodes} episodes, seed 0; deviation from "
-          f"{max(rows)} elements in brackets)")
+          f"{ref[1]} elements, membrane {ref[0]}, in brackets)")
     head = "".join(f"  {p + ' ' + k:>32}" for p in ("eq39", "zvd") for k in METRICS)
-    print(f"{'elements':>8} {'modes':>5} {'f1 [Hz]':>9} {'step [ms]':>9}{head}")
-    for ne, (n, f1, wall, m) in rows.items():
+    print(f"{'membrane':>8} {'elements':>8} {'modes':>5} {'f1 [Hz]':>9} {'step [ms]':>9}{head}")
+    for (kind, ne), (n, f1, wall, m) in rows.items():
         cells = "".join(f"  {1e3 * m[p][k]:>22.3f} ({m[p][k] / fine[p][k] - 1:+6.1%})" for p in ("eq39", "zvd") for k in METRICS)
-        print(f"{ne:>8} {n:>5} {f1:>9.5f} {1e3 * wall:>9.2f}{cells}")
+        print(f"{kind:>8} {ne:>8} {n:>5} {f1:>9.5f} {1e3 * wall:>9.2f}{cells}")
 
 
 if __name__ == "__main__":

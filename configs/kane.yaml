@@ -22,6 +22,7 @@ damping:
 model:
   nonlinear: true      # geometrically non-linear strain energy
   strain: full         # full (cubic + quartic terms) or cubic
+  membrane: point      # point or average (the element-mean membrane strain, against membrane locking)
 integrator:
   dt: auto             # time step [s]: auto or a number > 0
   rtol: 1.0e-6         # tolerance of the end-of-step solve [-], in (0, 1)

@@ -21,6 +21,7 @@ damping:
 model:
   nonlinear: true      # geometrically non-linear strain energy
   strain: full         # full (cubic + quartic terms) or cubic (the paper's U_DR)
+  membrane: point      # point (the paper's) or average: the element-mean membrane strain, against membrane locking (needs full)
 integrator:
   dt: auto             # time step [s]: auto or a number > 0
   rtol: 1.0e-6         # tolerance of the end-of-step solve [-], in (0, 1)

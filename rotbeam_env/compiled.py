@@ -49,6 +49,7 @@ class CompiledStep:
                 idx=idx, C=C, consts=_c(consts), weights=_c(m.point_weights),
                 per_sample=m.S > 1 and m.S == self.B, nonlinear=bool(m.nonlinear), quartic=bool(m.quartic),
                 too_far=10.0 * m.length,
+                nq_avg=m.point_weights.size // m.n_elem if m.membrane_average else 0,
             )
             # the state the kernel updates in place, contiguous from here on
             st = self.stats
@@ -98,7 +99,7 @@ class CompiledStep:
             d["nonlinear"], d["quartic"], d["idx"], d["C"], d["consts"], d["weights"], d["per_sample"],
             self.newton, self.failed, self.diverged, self.t_fail, self._LU, self._piv, self._LU_ok,
             st.max_slope, st.max_rotation, st.q_norm2_integral, self._q_end,
-            eta1, deta1, r1, k_low, kappa, flags, counts,
+            eta1, deta1, r1, k_low, kappa, flags, counts, d["nq_avg"],
         )
         kernels.step(*args, per_sample=d["per_sample"])
         self.eta, self.deta, self._r0 = eta1, deta1, r1

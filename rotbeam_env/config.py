@@ -213,10 +213,17 @@ class ModelConfig:
     SECTION: ClassVar[str] = "model"
     nonlinear: bool = True  # False: linear elastic forces only
     strain: Literal["full", "cubic"] = "full"  # full: cubic + quartic terms; cubic: the paper's U_DR
+    # point: the membrane strain at every quadrature point (the paper's); average: its element
+    # mean, a cure of membrane locking on coarse meshes of slender beams (needs strain: full)
+    membrane: Literal["point", "average"] = "point"
 
     def __post_init__(self) -> None:
         _fix(self, "nonlinear", _choice(True, False))
         _fix(self, "strain", _choice("full", "cubic"))
+        _fix(self, "membrane", _choice("point", "average"))
+        if self.membrane == "average" and self.strain != "full":
+            raise ConfigError("model.membrane = 'average' needs model.strain = 'full' (got 'cubic'): the averaged "
+                              "term is the full membrane energy (EA/2) eps^2")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -15,6 +15,7 @@ the non-zero dofs of a point's strain row (6 for an interior element), S section
 """
 from __future__ import annotations
 
+import inspect
 import math
 import os
 import threading
@@ -51,11 +52,12 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
           fA, fT, Ghat, Phi, nonlinear, quartic, idx, C, consts, weights, per_sample,
           newton, failed, diverged, t_fail, LU, piv, J_ok,
           max_slope, max_rot, qn2, q_end,
-          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, flags, evals):
+          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, flags, evals, nq_avg):
     """Advance every sample by tau from t0 (integrator.Stepper._substep with all samples on one
     step; see there for the method). State arrays are updated in place; r0 (a copy) becomes the
     step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n), flags (B, 2)
-    (curvature term used, Newton needed) and counts (B, 2) (rho evaluations, Jacobians)."""
+    (curvature term used, Newton needed) and counts (B, 2) (rho evaluations, Jacobians). nq_avg: 0,
+    or the points per element when the membrane strain is averaged over each element (membrane.py)."""
     B, n = eta.shape
     k = shift.shape[1]
     nf = Phi.shape[1]
@@ -124,7 +126,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
                     e1[i] = be[i] + We[i] * r1[i]
                     d1[i] = bd[i] + Wd[i] * r1[i]
                 _rho(bi, w1[bi], a1[bi], e1, d1, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts,
-                     weights, sec, r, q, f, s, g)
+                     weights, nq_avg, sec, r, q, f, s, g)
                 ne += 1
                 acc = 0.0
                 for i in range(n):
@@ -143,8 +145,8 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
         newton[bi] = not converged
         if not converged:
             ok, used, jacs = _newton(bi, w1[bi], a1[bi], be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
-                               nonlinear, quartic, idx, C, consts, weights, sec, LU, piv, J_ok, rtol, max_newton,
-                               r, q, f, s, g, e1, d1)
+                               nonlinear, quartic, idx, C, consts, weights, nq_avg, sec, LU, piv, J_ok, rtol,
+                               max_newton, r, q, f, s, g, e1, d1)
             ne += used
             evals[bi, 1] = jacs
             if not ok and not failed[bi]:
@@ -197,7 +199,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
 
 
 def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C,
-            consts, weights, sec, LU, piv, J_ok, rtol, max_newton, r, q, f, s, g, e1, d1):
+            consts, weights, nq_avg, sec, LU, piv, J_ok, rtol, max_newton, r, q, f, s, g, e1, d1):
     """newton.ChordNewton._newton for one sample, from the predictor rs; r1 is overwritten. The
     chord matrix is kept as LU factors (LU, piv) rather than an inverse: a third of the work.
     r, q, f, s, g, e1, d1: the caller's scratch (overwritten)."""
@@ -216,7 +218,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
         for i in range(n):
             e1[i] = be[i] + We[i] * x[i]
             d1[i] = bd[i] + Wd[i] * x[i]
-        _rho(bi, w, acc, e1, d1, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, sec, r,
+        _rho(bi, w, acc, e1, d1, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg, sec, r,
              q_out, f, s, g)
         for i in range(n):
             R_out[i] = x[i] - r[i]
@@ -231,7 +233,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
         if stale:
             jacs += 1
             _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights,
-                         sec, LUb, pv)
+                         nq_avg, sec, LUb, pv)
         _lu_solve(LUb, pv, R, dr)
         err = _norm_w(omega, bi, We, Wd, dr)
         if math.isfinite(err) and err <= rtol * (scale + _norm_w(omega, bi, We, Wd, r1)):
@@ -270,9 +272,11 @@ if AVAILABLE:
 step_serial = _jit()(_step)
 
 #: Positions of `_step`'s arguments that have no sample axis (scalars, the quadrature map, and the
-#: section arrays when all samples share one section: C and consts then).
-_SHARED = frozenset({0, 1, 5, 6, 7, 8, 27, 28, 29, 32, 33})
-_C, _CONSTS = 30, 31
+#: section arrays when all samples share one section: C and consts then), found by name.
+_NAMES = list(inspect.signature(_step).parameters)
+_SHARED = frozenset(_NAMES.index(k) for k in ("tau", "t0", "rtol", "max_fp", "max_newton", "too_far", "nonlinear",
+                                              "quartic", "idx", "weights", "per_sample", "nq_avg"))
+_C, _CONSTS = _NAMES.index("C"), _NAMES.index("consts")
 _pool = None  # (pid, ThreadPoolExecutor) of the helper threads
 #: Threads on a large batch: one per core this process may use, at most two (as measured)
 _WORKERS = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)

@@ -144,9 +144,11 @@ def _point_strains(p, sec, q, idx, C, s):
 
 # -- rho (integrator.Stepper.rho) for one sample -------------------------------------------------
 @_jit()
-def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights,
+def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg,
          sec, r, q, f, s, g):
-    """r = rho of sample bi at (eta, eta') under psi' = w, psi'' = acc; q = Phi eta (scratch f, s, g)."""
+    """r = rho of sample bi at (eta, eta') under psi' = w, psi'' = acc; q = Phi eta (scratch f, s, g).
+    nq_avg: 0, or the points per element when the membrane strain is averaged over each element
+    (membrane.py: the gradient gains EA (eps_bar - eps_p) d eps_p / d s)."""
     n = eta.shape[0]
     rot = w != 0.0 or acc != 0.0
     for i in range(n):
@@ -167,23 +169,43 @@ def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, id
         EA, EI, EI4, GA, GI = consts[sec, 0], consts[sec, 1], consts[sec, 2], consts[sec, 3], consts[sec, 4]
         f[:] = 0.0
         m = idx.shape[1]
-        for p in range(idx.shape[0]):
-            # the point's strains from its dofs, the energy gradient, and back onto the dofs, on
-            # row views of the point's coefficients (4D indexing in the inner loops costs 1.5x)
-            ip = idx[p]
-            c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
-            s0 = s1 = s2 = s3 = 0.0
-            for j in range(m):
-                x = q[ip[j]]
-                s0 += c0[j] * x
-                s1 += c1[j] * x
-                s2 += c2[j] * x
-                s3 += c3[j] * x
-            _gradient(s0, s1, s2, s3, EA, EI, EI4, GA, GI, quartic, g)
-            wp = weights[p]
-            g0, g1, g2, g3 = wp * g[0], wp * g[1], wp * g[2], wp * g[3]
-            for j in range(m):
-                f[ip[j]] += c0[j] * g0 + c1[j] * g1 + c2[j] * g2 + c3[j] * g3
+        nq = nq_avg if nq_avg > 0 else 1  # points per pass: an element's (averaged) or one
+        st = np.empty((nq, 4))
+        for e in range(idx.shape[0] // nq):
+            # the points' strains from their dofs, the energy gradient, and back onto the dofs, on
+            # row views of the points' coefficients (4D indexing in the inner loops costs 1.5x)
+            ebar, Le = 0.0, 0.0
+            for k in range(nq):
+                p = e * nq + k
+                ip = idx[p]
+                c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
+                s0 = s1 = s2 = s3 = 0.0
+                for j in range(m):
+                    x = q[ip[j]]
+                    s0 += c0[j] * x
+                    s1 += c1[j] * x
+                    s2 += c2[j] * x
+                    s3 += c3[j] * x
+                st[k, 0], st[k, 1], st[k, 2], st[k, 3] = s0, s1, s2, s3
+                if nq_avg > 0:
+                    ebar += weights[p] * (s0 + 0.5 * (s0 * s0 + s1 * s1))
+                    Le += weights[p]
+            if nq_avg > 0:
+                ebar /= Le
+            for k in range(nq):
+                p = e * nq + k
+                ip = idx[p]
+                c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
+                s0, s1 = st[k, 0], st[k, 1]
+                _gradient(s0, s1, st[k, 2], st[k, 3], EA, EI, EI4, GA, GI, quartic, g)
+                wp = weights[p]
+                g0, g1, g2, g3 = wp * g[0], wp * g[1], wp * g[2], wp * g[3]
+                if nq_avg > 0:  # the element-mean membrane strain (membrane.gradient)
+                    x = wp * EA * (ebar - (s0 + 0.5 * (s0 * s0 + s1 * s1)))
+                    g0 += x * (1.0 + s0)
+                    g1 += x * s1
+                for j in range(m):
+                    f[ip[j]] += c0[j] * g0 + c1[j] * g1 + c2[j] * g2 + c3[j] * g3
         for j in range(f.shape[0]):  # r -= Phi^T f, row by row of Phi (no stored transpose: memory)
             fj = f[j]
             for i in range(n):
@@ -279,8 +301,8 @@ def _lu_solve(LU, piv, b, x):
 
 
 @_jit()
-def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, sec,
-                 LU, piv):
+def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg,
+                 sec, LU, piv):
     """LU factors of the Newton Jacobian J = I - (d rho/d eta) W_eta - (d rho/d eta') W_eta' of sample bi
     at q (newton.ChordNewton._jacobian_inverse, which forms the inverse instead)."""
     n = We.shape[0]
@@ -301,28 +323,70 @@ def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, id
         K = np.zeros((nf, nf))
         H = np.empty((4, 4))
         h0, h1, h2, h3 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
-        for p in range(idx.shape[0]):
-            ip = idx[p]
-            c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
-            s0 = s1 = s2 = s3 = 0.0
-            for j in range(m):
-                x = q[ip[j]]
-                s0 += c0[j] * x
-                s1 += c1[j] * x
-                s2 += c2[j] * x
-                s3 += c3[j] * x
-            _hessian(s0, s1, s2, s3, EA, EI, EI4, GA, GI, quartic, H)
-            wp = weights[p]
-            for j in range(m):  # (w H C_p), row by row of H
-                h0[j] = wp * (H[0, 0] * c0[j] + H[0, 1] * c1[j] + H[0, 2] * c2[j] + H[0, 3] * c3[j])
-                h1[j] = wp * (H[1, 0] * c0[j] + H[1, 1] * c1[j] + H[1, 2] * c2[j] + H[1, 3] * c3[j])
-                h2[j] = wp * (H[2, 0] * c0[j] + H[2, 1] * c1[j] + H[2, 2] * c2[j] + H[2, 3] * c3[j])
-                h3[j] = wp * (H[3, 0] * c0[j] + H[3, 1] * c1[j] + H[3, 2] * c2[j] + H[3, 3] * c3[j])
-            for i in range(m):
-                a0, a1, a2, a3 = c0[i], c1[i], c2[i], c3[i]
-                row = K[ip[i]]
+        nq = nq_avg if nq_avg > 0 else 1
+        st = np.empty((nq, 4))
+        G = np.zeros(nf)  # an element's G_e = sum_p w_p T_p d eps_p (averaged membrane)
+        mark = np.full(nf, -1, np.int64)  # the element that last listed a dof
+        ud = np.empty(nq * m, np.int64)  # the element's distinct dofs
+        for e in range(idx.shape[0] // nq):
+            ebar, Le = 0.0, 0.0
+            nu = 0
+            for k in range(nq):
+                p = e * nq + k
+                ip = idx[p]
+                c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
+                s0 = s1 = s2 = s3 = 0.0
                 for j in range(m):
-                    row[ip[j]] += a0 * h0[j] + a1 * h1[j] + a2 * h2[j] + a3 * h3[j]
+                    x = q[ip[j]]
+                    s0 += c0[j] * x
+                    s1 += c1[j] * x
+                    s2 += c2[j] * x
+                    s3 += c3[j] * x
+                st[k, 0], st[k, 1], st[k, 2], st[k, 3] = s0, s1, s2, s3
+                if nq_avg > 0:
+                    ebar += weights[p] * (s0 + 0.5 * (s0 * s0 + s1 * s1))
+                    Le += weights[p]
+                    for j in range(m):
+                        G[ip[j]] += weights[p] * (c0[j] * (1.0 + s0) + c1[j] * s1)
+                        if mark[ip[j]] != e:  # (padding repeats index 0: list each dof once)
+                            mark[ip[j]] = e
+                            ud[nu] = ip[j]
+                            nu += 1
+            if nq_avg > 0:
+                ebar /= Le
+            for k in range(nq):
+                p = e * nq + k
+                ip = idx[p]
+                c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
+                s0, s1 = st[k, 0], st[k, 1]
+                _hessian(s0, s1, st[k, 2], st[k, 3], EA, EI, EI4, GA, GI, quartic, H)
+                if nq_avg > 0:  # membrane.tangent, pointwise part
+                    x = EA * (ebar - (s0 + 0.5 * (s0 * s0 + s1 * s1)))
+                    da, dc = 1.0 + s0, s1
+                    H[0, 0] += x - EA * da * da
+                    H[1, 1] += x - EA * dc * dc
+                    H[0, 1] -= EA * da * dc
+                    H[1, 0] -= EA * da * dc
+                wp = weights[p]
+                for j in range(m):  # (w H C_p), row by row of H
+                    h0[j] = wp * (H[0, 0] * c0[j] + H[0, 1] * c1[j] + H[0, 2] * c2[j] + H[0, 3] * c3[j])
+                    h1[j] = wp * (H[1, 0] * c0[j] + H[1, 1] * c1[j] + H[1, 2] * c2[j] + H[1, 3] * c3[j])
+                    h2[j] = wp * (H[2, 0] * c0[j] + H[2, 1] * c1[j] + H[2, 2] * c2[j] + H[2, 3] * c3[j])
+                    h3[j] = wp * (H[3, 0] * c0[j] + H[3, 1] * c1[j] + H[3, 2] * c2[j] + H[3, 3] * c3[j])
+                for i in range(m):
+                    a0, a1, a2, a3 = c0[i], c1[i], c2[i], c3[i]
+                    row = K[ip[i]]
+                    for j in range(m):
+                        row[ip[j]] += a0 * h0[j] + a1 * h1[j] + a2 * h2[j] + a3 * h3[j]
+            if nq_avg > 0:  # the rank-one part of the mean, (EA / L_e) G_e G_e^T, on the element's dofs
+                x = EA / Le
+                for i in range(nu):
+                    gi = x * G[ud[i]]
+                    row = K[ud[i]]
+                    for j in range(nu):
+                        row[ud[j]] += gi * G[ud[j]]
+                for i in range(nu):
+                    G[ud[i]] = 0.0
         # D -= Phi^T K Phi: K is banded (a point couples one element's dofs), KPhi first
         KP = np.zeros((nf, n))
         for i in range(nf):

@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import assembly, element
+from . import assembly, element, membrane
 from .strain_energy import Constants, gradient, hessian, energy
 
 
@@ -39,6 +39,7 @@ class BeamModel:
     rhoA: np.ndarray  # (S,)
     point_weights: np.ndarray  # (P,) quadrature weights L_e w_q of the P points [m]
     strain_map: np.ndarray  # (S, n, 4*P): free dofs -> strains (component-major) at the P = n_e*n_q points
+    membrane_average: bool = False  # model.membrane = "average": the element-mean membrane strain (membrane.py)
 
     @property
     def Le(self) -> float:
@@ -101,8 +102,17 @@ def build_model(
     rigid_hub: bool = False,
     nonlinear: bool = True,
     strain: str = "full",
+    membrane: str = "point",
 ) -> BeamModel:
-    """Assemble the model for one section (SectionProperties) or a sequence of S sections."""
+    """Assemble the model for one section (SectionProperties) or a sequence of S sections.
+
+    `membrane`: "point" (the membrane strain at every quadrature point, as the paper) or "average"
+    (its element mean, a cure of membrane locking: membrane.py; needs strain = "full")."""
+    if membrane not in ("point", "average"):
+        raise ValueError(f"model.membrane = {membrane!r} is not admissible: must be 'point' or 'average'")
+    if membrane == "average" and strain != "full":
+        raise ValueError("model.membrane = 'average' needs model.strain = 'full' (the averaged term is the full "
+                         "membrane energy (EA/2) eps^2)")
     sec = _stack(sections)
     Le = length / n_elem
     xi, w = element.gauss_legendre()
@@ -139,6 +149,7 @@ def build_model(
         rhoA=sec["rhoA"],
         point_weights=np.tile(Le * w, n_elem),
         strain_map=_strain_map(element.strain_operator(sf), n_elem, free),
+        membrane_average=membrane == "average" and bool(nonlinear),
     )
 
 
@@ -196,14 +207,22 @@ def nonlinear_energy(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """Non-linear strain energy U3 (+ U4) [J] of free dofs q (B, n); (B,)."""
     if not model.nonlinear:
         return np.zeros(q.shape[:-1])
-    return energy(strains(model, q), model.constants, model.quartic) @ model.point_weights
+    s = strains(model, q)
+    U = energy(s, model.constants, model.quartic) @ model.point_weights
+    if model.membrane_average:
+        U = U + membrane.energy(s, model.point_weights, model.n_elem, model.constants.EA)
+    return U
 
 
 def internal_force(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """f_nl(q) = dU_nl/dq [N], (B, n) (physics.md §6.3)."""
     if not model.nonlinear:
         return np.zeros_like(q)
-    g = gradient(strains(model, q), model.constants, model.quartic) * model.point_weights  # (B, 4, P)
+    s = strains(model, q)
+    g = gradient(s, model.constants, model.quartic)
+    if model.membrane_average:
+        g = g + membrane.gradient(s, model.point_weights, model.n_elem, model.constants.EA)
+    g = g * model.point_weights  # (B, 4, P)
     g = g.reshape(q.shape[:-1] + (-1,))
     T = model.strain_map
     return g @ T[0].T if T.shape[0] == 1 else np.matmul(T, g[..., None])[..., 0]
@@ -214,7 +233,8 @@ def tangent(model: BeamModel, q: np.ndarray) -> np.ndarray:
     B = q.shape[0]
     if not model.nonlinear:
         return np.zeros((B, model.n, model.n))
-    H = hessian(strains(model, q), model.constants, model.quartic) * model.point_weights  # (B, 4, 4, P)
+    s = strains(model, q)
+    H = hessian(s, model.constants, model.quartic) * model.point_weights  # (B, 4, 4, P)
     S, n = model.strain_map.shape[:2]
     T = model.strain_map.reshape(S, n, 4, -1)  # (S, n, 4, P)
     # T H T^T: the 4x4 blocks first, one small matmul per point (Y = T H, (B, P, n, 4)), then
@@ -223,4 +243,7 @@ def tangent(model: BeamModel, q: np.ndarray) -> np.ndarray:
     Y = np.matmul(Tp, np.moveaxis(H, -1, 1))  # (B, P, n, 4)
     Y = np.swapaxes(Y, 1, 2).reshape(B, n, -1)  # (B, n, P*4)
     Tt = np.swapaxes(Tp, 1, 2).reshape(S, n, -1)  # (S, n, P*4), the same ordering
-    return Y @ np.swapaxes(Tt[0] if S == 1 else Tt, -1, -2)
+    K = Y @ np.swapaxes(Tt[0] if S == 1 else Tt, -1, -2)
+    if model.membrane_average:
+        K = K + membrane.tangent(s, model.point_weights, model.n_elem, model.constants.EA, T)
+    return K

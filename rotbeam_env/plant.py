@@ -93,7 +93,8 @@ class Plant:
         p = self.cfg.plant
         rigid = p.hub.k_v == "rigid"
         return build_model(sections=sections, length=p.beam.length, hub_radius=p.beam.hub_radius,
-                           n_elem=p.beam.elements, rigid_hub=rigid, nonlinear=p.model.nonlinear, strain=p.model.strain)
+                           n_elem=p.beam.elements, rigid_hub=rigid, nonlinear=p.model.nonlinear, strain=p.model.strain,
+                           membrane=p.model.membrane)
 
     def _system(self, model: BeamModel, params: dict[str, np.ndarray]):
         return modal_system(model, params["hub.k_v"], params["hub.k_theta"], params["beam.clamp_angle"],

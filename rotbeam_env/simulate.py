@@ -51,6 +51,7 @@ def model_from_config(config: Config, sections=None) -> BeamModel:
         rigid_hub=rigid,
         nonlinear=config.model.nonlinear,
         strain=config.model.strain,
+        membrane=config.model.membrane,
     )
 
 

@@ -207,6 +207,13 @@ VARIANTS = {
     "kane_euler_bernoulli_rigid_hub": (KANE, ["beam.elements=6"], ("spinup", {"omega_s": 1.5, "t_s": 4.0}), 4.0),
     "kane_with_EI4_GI": (KANE, ["beam.elements=6", "section.EI4=5e3", "section.GI=2e2"],
                          ("spinup", {"omega_s": 1.5, "t_s": 4.0}), 4.0),
+    # the element-mean membrane strain (membrane.py) on a slender arm, where Newton runs every step
+    "slender_arm_averaged_membrane": (None, ["beam.length=3.5", "beam.hub_radius=0.35", "beam.elements=4",
+                                             "section.width=0.01", "section.height=0.03", "section.wall=0.001",
+                                             "section.layup=[0, 0]", "model.membrane=average", "integrator.dt=0.02"],
+                                      ("eq39", {"psi0": 0.3, "T0": 1.5}), 2.0),
+    "kane_averaged_membrane": (KANE, ["beam.elements=6", "model.membrane=average"],
+                               ("spinup", {"omega_s": 0.5, "t_s": 4.0}), 4.0),
 }
 
 
