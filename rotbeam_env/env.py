@@ -116,7 +116,9 @@ class RotbeamEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version. SlewFlexible-v0's plant (2026-12-13, before any release): 6 elements with
+      the element-mean membrane strain, converged to 0.2 % (it had 8 elements with the pointwise strain,
+      whose membrane locking made the non-linear response 7 % too stiff; benchmarks/mesh.py).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}

@@ -9,7 +9,8 @@ plant:
   set:
     - beam.length=3.5
     - beam.hub_radius=0.35
-    - beam.elements=8   # linear modes converged; non-linear peaks ~7 % low (membrane locking): benchmarks/mesh.py
+    - beam.elements=6
+    - model.membrane=average   # element-mean membrane strain: converged to 0.2 % at 6 elements (8 pointwise ones: peaks 7 % low, membrane locking; benchmarks/mesh.py)
     - section.width=0.01
     - section.height=0.03
     - section.wall=0.001
