@@ -8,6 +8,8 @@ For each id (or --env ID):
       the ratio (b) / (c) is what batching buys per environment step;
   (d) one environment on the numpy path (ROTBEAM_KERNEL=numpy): the ratio (a) / (d) is what the
       compiled step (rotbeam_env.kernels) buys.
+"(b) kernel" is the share of (b)'s wall time spent in the compiled step (rotbeam_env.kernels.step,
+timed in one more run); the rest is the env's numpy side and the resets.
 Episodes that end are reset inside the timed loop (as in training). Real-time factor = simulated
 seconds (config.control.dt per step) / wall seconds. Medians of --repeats. Targets (issue): on
 SlewFlexible-v0 one env >= 50x real time, 64 batched envs >= 1000x real time aggregate. Run:
@@ -25,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import rotbeam_env  # noqa: F401  (registers the ids)
+from rotbeam_env import kernels
 from rotbeam_env.registration import ENVS
 
 N_BATCH, SCALE = 64, 0.3
@@ -84,9 +87,25 @@ def bench_batched(env_id, steps, repeats, rng):
             envs.step(a)  # NEXT_STEP autoreset: ended episodes reset inside step
 
     wall = median_wall(run, repeats)
+    # one more run with the compiled step timed inside: its share of the batched step
+    spent = [0.0]
+    real = kernels.step
+
+    def timed(*args, **kw):
+        t0 = time.perf_counter()
+        real(*args, **kw)
+        spent[0] += time.perf_counter() - t0
+
+    kernels.step = timed
+    try:
+        t0 = time.perf_counter()
+        run()
+        share = spent[0] / (time.perf_counter() - t0)
+    finally:
+        kernels.step = real
     dt = envs.unwrapped.config.control.dt
     envs.close()
-    return N_BATCH * steps / wall, N_BATCH * steps * dt / wall
+    return N_BATCH * steps / wall, N_BATCH * steps * dt / wall, share
 
 
 def bench_loop(env_id, steps, repeats, rng):
@@ -126,18 +145,18 @@ def main():
           f"(a) {args.steps} steps, (b) {N_BATCH} envs x {args.steps} steps, (c) {N_BATCH} single envs x {loop_steps} steps, "
           f"medians of {args.repeats}")
     head = (f"{'env':30s} {'dt[s]':>6s} {'(a) steps/s':>12s} {'(a) RT':>8s} {'(b) steps/s':>12s} {'(b) RT agg':>11s} "
-            f"{'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}")
+            f"{'(b) kernel':>10s} {'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}")
     print(head)
     print("-" * len(head))
     rows = []
     for env_id in ids:
         rng = np.random.default_rng(0)
         sa, rta, dt = bench_single(env_id, args.steps, args.repeats, rng)
-        sb, rtb = bench_batched(env_id, args.steps, args.repeats, rng)
+        sb, rtb, share = bench_batched(env_id, args.steps, args.repeats, rng)
         sc, rtc = bench_loop(env_id, loop_steps, args.repeats, rng)
         sd, rtd, _ = bench_single(env_id, loop_steps * 2, args.repeats, rng, path="numpy")
         rows.append((env_id, rta, rtb))
-        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
+        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {share:10.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
               f"{rtd:7.1f} {sa / sd:8.1f}", flush=True)
     print()
     for env_id, rta, rtb in rows:

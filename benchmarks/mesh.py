@@ -4,10 +4,12 @@ The linear model of the arm converges fast (first frequency to 1e-5 at 8 element
 geometrically non-linear response does not: at about 1 % tip deflection the moderate-rotation
 energy couples the stiff axial field to the bending slope, and the element's linear axial
 interpolation cannot follow the foreshortening (membrane locking, physics.md §5), so a coarse
-mesh is too stiff. For each mesh this prints the env's evaluation metrics under the Eq. 39 law
-and ZVD shaping (the same --episodes episodes, seeded), their deviation from the finest mesh, the
-number of modes and the wall time of one batched step. Run:
-    python benchmarks/mesh.py [--episodes 32] [--elements 8 12 16 24 32]
+mesh of the pointwise energy is too stiff; the element-mean membrane strain (model.membrane =
+average, rotbeam_env/membrane.py, the env's plant) removes it. For each energy and mesh this
+prints the env's evaluation metrics under the Eq. 39 law and ZVD shaping (the same --episodes
+episodes, seeded), their deviation from the finest pointwise mesh, the number of modes and the
+wall time of one batched step of 64 envs. Run:
+    python benchmarks/mesh.py [--episodes 32] [--elements 8 12 16 24 32] [--membrane point|average|both]
 """
 from __future__ import annotations
 

@@ -304,7 +304,8 @@ def _lu_solve(LU, piv, b, x):
 def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg,
                  sec, LU, piv):
     """LU factors of the Newton Jacobian J = I - (d rho/d eta) W_eta - (d rho/d eta') W_eta' of sample bi
-    at q (newton.ChordNewton._jacobian_inverse, which forms the inverse instead)."""
+    at q (newton.ChordNewton._jacobian_inverse, which forms the inverse instead); nq_avg as in `_rho`
+    (the averaged membrane adds its pointwise Hessian terms and, per element, (EA / L_e) G_e G_e^T)."""
     n = We.shape[0]
     D = np.empty((n, n))
     for i in range(n):
