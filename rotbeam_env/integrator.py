@@ -39,9 +39,11 @@ import numpy as np
 from .compiled import CompiledStep
 from .dense import DenseOutput, Step, _mv
 from .modal import ModalSystem, modal_system  # noqa: F401  (re-exported)
-from .model import BeamModel, internal_force, strains, tangent
+from .model import BeamModel, internal_force, tangent
 from .newton import ChordNewton
 from .propagator import Propagator, propagate_stiffness
+from .retry import StepRetry
+from .tracking import Tracking
 from .samples import SampleReset
 from .step_propagators import StepPropagators
 
@@ -53,13 +55,14 @@ class Stats:
     evaluations: int = 0  # evaluations of rho (batched)
     newton_samples: int = 0  # sample-steps that needed Newton
     jacobians: int = 0  # Newton Jacobians formed (per sample)
+    retries: int = 0  # sample-steps taken again in halves after a failed solve (retry)
     max_slope: np.ndarray | None = None  # (B,) max |v'| over the beam and time [rad]
     max_rotation: np.ndarray | None = None  # (B,) max |theta| [rad]
     q_norm2_integral: np.ndarray | None = None  # (B,) int ||q||^2 dt (Eq. 37 integrand) [m^2 s]
 
 
 @dataclass
-class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledStep):
+class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, ChordNewton, CompiledStep):
     """Advances B samples of Eq. 28 under a hub law; the state is (eta, eta') in the modal basis.
 
     `h` step [s]; `rtol` tolerance of the end-of-step solve (relative, modal energy norm);
@@ -216,6 +219,9 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
         w1 = hub[0]
         self._t_end, self._w_end, self._a_end = t1, w1, None
         new = ((w0**2 + w0 * w1 + w1**2) / 3.0)[:, None] * self._g1
+        # (a sample that waits, tau = 0, keeps its split: its numbers must not depend on whether
+        # others in its batch take substeps here)
+        new = np.where(moving[:, None], new, self._shift)
         delta = (new - self._shift) * self.eta[:, : self.k]
         self._r0 = self._r0.copy()
         self._r0[:, : self.k] += delta  # rho(t0) with the new split
@@ -273,7 +279,7 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
             if not active.any():
                 break
         nwt = np.flatnonzero(~converged)
-        self.newton = np.zeros(self.B, bool)
+        self.newton = self.newton & ~moving  # (a waiting sample stays as its last step left it)
         if nwt.size:
             r1[nwt], ok = self._newton(nwt, (hub[0][nwt], hub[1][nwt]), base_e[nwt], base_d[nwt], w1[nwt], r_start[nwt])
             self._fail(nwt[~ok], t0[nwt[~ok]])
@@ -299,31 +305,6 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
         if kappa_known is not None:
             kappa = np.where(curved[:, None], 0.5 * self._r0 + kappa_known, 0.0)
         return Step(t0, t1, eta0, deta0, r0, self._r0.copy(), k_low, kappa)
-
-    def _fail(self, idx, t, diverged=False):
-        """Flag samples idx as failed at time(s) t; their state is frozen from here on."""
-        idx = np.asarray(idx, int)
-        if idx.size == 0:
-            return
-        t = np.broadcast_to(np.asarray(t, float), idx.shape)
-        new = ~self.failed[idx]
-        self.failed[idx[new]] = True
-        self.diverged[idx[new]] |= diverged
-        self.t_fail[idx[new]] = t[new]
-
-    def _track(self, q1, tau):
-        """Validity (largest slope and rotation) and the Eq. 37 integrand, at step ends."""
-        s = strains(self.model, q1)
-        alive = ~self.failed
-        st = self.stats
-        st.max_slope = np.where(alive, np.maximum(st.max_slope, np.abs(s[:, 1]).max(-1)), st.max_slope)
-        st.max_rotation = np.where(alive, np.maximum(st.max_rotation, np.abs(s[:, 3]).max(-1)), st.max_rotation)
-        n2, n2_prev = (q1**2).sum(-1), (self._q_end**2).sum(-1)
-        st.q_norm2_integral = st.q_norm2_integral + np.where(alive, 0.5 * tau * (n2 + n2_prev), 0.0)
-        self._q_end = q1
-        # a deflection of ten lengths is past anything physical: call it divergence
-        too_far = alive & (np.abs(q1).max(-1) > 10.0 * self.model.length)
-        self._fail(np.flatnonzero(too_far), self.t, diverged=True)
 
     def _substeps_to(self, T1, cur, out, out_times, ks, sl, eps) -> None:
         """Advance to the step end T1 through every sample's breakpoints on the way (substeps that
@@ -380,6 +361,7 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
             if not bps.size or not ((bps > self.t + eps) & (bps <= T1 + eps)).any():
                 # no breakpoint in this step for any sample: one substep of all (the common case)
                 end = np.full(self.B, T1)
+                failed, diverged = self.failed.copy(), self.diverged.copy()
                 uniform = abs(T1 - self.t - self.h) <= eps
                 if self._compiled and T1 > self.t:
                     st = self._compiled_substep(cur, end, T1 - self.t)
@@ -391,6 +373,9 @@ class Stepper(StepPropagators, SampleReset, DenseOutput, ChordNewton, CompiledSt
                 else:
                     for k in ks:
                         out[k] = self._dense(st, out_times[k])
+                retry = np.flatnonzero(self.failed & ~failed & ~self.diverged & ~diverged)
+                if retry.size and T1 > self.t:
+                    self._retry_in_halves(retry, T1, out, out_times, ks, sl, eps)
             else:
                 self._substeps_to(T1, cur, out, out_times, ks, sl, eps)
             k_next = k_end

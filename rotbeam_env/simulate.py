@@ -223,7 +223,8 @@ def simulate(
         max_slope=stat("max_slope"), max_rotation=stat("max_rotation"), q_norm2_integral=stat("q_norm2_integral"),
         wall_s=wall, steps=steppers[0].stats.steps, dt=h,
         meta={"substeps": total("substeps"), "evaluations": total("evaluations"), "kernel_load_s": load_s,
-              "newton_sample_steps": total("newton_samples"), "jacobians": total("jacobians"), "valid_slope_limit": VALID_SLOPE, "workers": len(chunks)},
+              "newton_sample_steps": total("newton_samples"), "jacobians": total("jacobians"),
+              "retried_sample_steps": total("retries"), "valid_slope_limit": VALID_SLOPE, "workers": len(chunks)},
     )
     if not sim.valid[~sim.failed].all():
         warnings.warn(

@@ -24,11 +24,10 @@ class Zero:
 
 
 class PD:
-    """Proportional-derivative on the scaled angle error (obs 0) and rate (obs 1); gains that keep
-    the tip near 2 % of L (stiffer ones reach 3 %, outside the model's range, where a step can fail)."""
+    """Proportional-derivative on the scaled angle error (obs 0) and rate (obs 1)."""
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return np.clip(1.0 * observation[:, :1] - 1.0 * observation[:, 1:2], -1, 1).astype(np.float32), state
+        return np.clip(3.0 * observation[:, :1] - 2.0 * observation[:, 1:2], -1, 1).astype(np.float32), state
 
 
 @pytest.fixture(scope="module")
