@@ -101,7 +101,7 @@ class CompiledStep:
             st.max_slope, st.max_rotation, st.q_norm2_integral, self._q_end,
             eta1, deta1, r1, k_low, kappa, flags, counts, d["nq_avg"],
         )
-        kernels.step(*args, per_sample=d["per_sample"])
+        kernels.step(*args)
         self.eta, self.deta, self._r0 = eta1, deta1, r1
         self._low_dense = None
         st.evaluations += int(counts[:, 0].max())  # as the batched numpy path counts them

@@ -15,7 +15,6 @@ the non-zero dofs of a point's strain row (6 for an interior element), S section
 """
 from __future__ import annotations
 
-import inspect
 import math
 import os
 import threading
@@ -52,12 +51,13 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
           fA, fT, Ghat, Phi, nonlinear, quartic, idx, C, consts, weights, per_sample,
           newton, failed, diverged, t_fail, LU, piv, J_ok,
           max_slope, max_rot, qn2, q_end,
-          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, flags, evals, nq_avg):
-    """Advance every sample by tau from t0 (integrator.Stepper._substep with all samples on one
+          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, flags, evals, nq_avg, lo, hi):
+    """Advance samples lo <= b < hi by tau from t0 (integrator.Stepper._substep with all samples on one
     step; see there for the method). State arrays are updated in place; r0 (a copy) becomes the
     step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n), flags (B, 2)
     (curvature term used, Newton needed) and counts (B, 2) (rho evaluations, Jacobians). nq_avg: 0,
-    or the points per element when the membrane strain is averaged over each element (membrane.py)."""
+    or the points per element when the membrane strain is averaged over each element (membrane.py).
+    Each sample reads and writes only its own rows, so threads may step disjoint ranges of one batch."""
     B, n = eta.shape
     k = shift.shape[1]
     nf = Phi.shape[1]
@@ -77,7 +77,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
     e1 = np.empty(n)
     d1 = np.empty(n)
     rs = np.empty(n)  # the predictor: rho extrapolated linearly
-    for bi in range(B):
+    for bi in range(lo, hi):
         sec = bi if per_sample else 0
         mean_w2 = (w0[bi] ** 2 + w0[bi] * w1[bi] + w1[bi] ** 2) / 3.0
         for j in range(k):  # the low modes' stiffness carries this step's mean psi'^2 (g - 1)
@@ -271,36 +271,29 @@ if AVAILABLE:
     _newton = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)(_newton)
 step_serial = _jit()(_step)
 
-#: Positions of `_step`'s arguments that have no sample axis (scalars, the quadrature map, and the
-#: section arrays when all samples share one section: C and consts then), found by name.
-_NAMES = list(inspect.signature(_step).parameters)
-_SHARED = frozenset(_NAMES.index(k) for k in ("tau", "t0", "rtol", "max_fp", "max_newton", "too_far", "nonlinear",
-                                              "quartic", "idx", "weights", "per_sample", "nq_avg"))
-_C, _CONSTS = _NAMES.index("C"), _NAMES.index("consts")
 _pool = None  # (pid, ThreadPoolExecutor) of the helper threads
 #: Threads on a large batch: one per core this process may use, at most two (as measured)
 _WORKERS = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)
 
 
-def step(*args, per_sample: bool = False):
-    """`_step` (args as there) on one thread, or, for a batch of at least PARALLEL_MIN_BATCH
-    called from the main thread, as one shard of samples per core: the main thread steps the
-    first itself while helper threads step the others (the serial kernel releases the GIL).
-    A caller that runs its own threads (simulate's chunks, a threaded dask worker) is left alone.
-    Measured on 64 slender arms, interleaved runs: two shards 1.5x the serial kernel (a helper
-    thread wakes 0.1-0.7 ms late on this VM; finer chunks shared between the threads were no
-    faster); numba's own parallel loop (prange) no faster than serial, so it is not used."""
+def step(*args):
+    """`_step` (args as there, without lo and hi) on every sample: on one thread, or, for a batch
+    of at least PARALLEL_MIN_BATCH called from the main thread, as one range of samples per core,
+    the main thread stepping the first itself while helper threads step the others (the serial
+    kernel releases the GIL; the ranges share the arrays, nothing is sliced). A caller that runs
+    its own threads (simulate's chunks, a threaded dask worker) is left alone. Measured on 64
+    slender arms, interleaved runs: two ranges 1.4-1.8x the serial kernel (a helper thread wakes
+    0.05-0.5 ms late on this VM; finer chunks shared between the threads were no faster); numba's
+    own parallel loop (prange) no faster than serial, so it is not used."""
     global _pool
     B = args[9].shape[0]
     if B < PARALLEL_MIN_BATCH or _WORKERS < 2 or threading.current_thread() is not threading.main_thread():
-        return step_serial(*args)
+        return step_serial(*args, 0, B)
     if _pool is None or _pool[0] != os.getpid():  # (a forked child inherits no worker threads)
         _pool = (os.getpid(), ThreadPoolExecutor(_WORKERS - 1, thread_name_prefix="rotbeam-kernel"))
-    cuts = np.linspace(0, B, _WORKERS + 1).astype(int)
-    shared = _SHARED if per_sample else _SHARED | {_C, _CONSTS}
-    shards = [[a if k in shared else a[lo:hi] for k, a in enumerate(args)] for lo, hi in zip(cuts[:-1], cuts[1:])]
-    helpers = [_pool[1].submit(step_serial, *sh) for sh in shards[1:]]
-    step_serial(*shards[0])
+    cuts = [B * i // _WORKERS for i in range(_WORKERS + 1)]
+    helpers = [_pool[1].submit(step_serial, *args, lo, hi) for lo, hi in zip(cuts[1:-1], cuts[2:])]
+    step_serial(*args, cuts[0], cuts[1])
     for f in helpers:
         f.result()
 
