@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels, randomize, rewards
+from .noise import NoiseBlocks
 from .env_config import EnvConfig
 from .plant import Plant, fibre_distance
 
@@ -29,7 +30,9 @@ def _finite(x: np.ndarray) -> np.ndarray:
 class Core:
     """B episodes of the positioning task on the plant of `cfg`."""
 
-    def __init__(self, cfg: EnvConfig, batch: int):
+    def __init__(self, cfg: EnvConfig, batch: int, noise_blocks: bool = False):
+        """`noise_blocks`: draw the sensor noise in blocks (noise.NoiseBlocks: the same numbers),
+        for generators that nothing else draws from between resets (a vector env's own)."""
         self.cfg, self.B = cfg, int(batch)
         from .simulate import model_from_config
 
@@ -50,6 +53,8 @@ class Core:
         self.started = np.zeros(self.B, bool)
         # running metric accumulators, (B,) each
         self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
+        self._noise = None  # NoiseBlocks, made with the noise columns (_scales' caller)
+        self._noise_blocks = bool(noise_blocks)
 
     # -- scales: order-one observations -----------------------------------------------------------
     def _scales(self) -> None:
@@ -93,6 +98,9 @@ class Core:
         n = idx.size
         if n == 0:
             return
+        if self._noise is not None:  # the generators as one-by-one noise draws would have left them
+            for i in idx:
+                self._noise.sync(i)
         if params is not None:
             p = randomize.check_params(self.cfg, self.k_auto, params, n)
         else:
@@ -193,7 +201,12 @@ class Core:
         if self._noise_cols.size and idx.size:
             # one draw per noisy entry from each episode's generator, in MEASURED order
             k = self._noise_cols.size
-            noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
+            if self._noise_blocks:
+                if self._noise is None:
+                    self._noise = NoiseBlocks(self.B, k, min(self.cfg.max_episode_steps + 2, 512))
+                noise = self._noise.draw(rngs, idx)
+            else:
+                noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
             obs[idx[:, None], self._noise_cols] += self._noise_std * noise
         if self.cfg.observation == "full":
             st = self.plant.stepper

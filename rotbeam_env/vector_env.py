@@ -50,7 +50,7 @@ class RotbeamVectorEnv(VectorEnv):
         self.metadata = dict(self.metadata, autoreset_mode=mode)
         self.autoreset_mode = mode
         self.max_episode_steps = int(max_episode_steps or self.config.max_episode_steps)
-        self.core = Core(self.config, self.num_envs)
+        self.core = Core(self.config, self.num_envs, noise_blocks=True)  # (its generators are its own)
         b = self.config.limits.observation_bound
         self.single_observation_space = spaces.Box(-b, b, (self.core.obs_size,), np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
