@@ -6,8 +6,8 @@ curvature term of the damped stiff modes, the fixed point, the chord Newton with
 the state update and the validity tracking), because at the sizes of this model (n ~ 30-60
 modes) the numpy version spends most of its time in the ~200 array operations of a step, not
 in arithmetic. Samples are independent: the kernel loops over them and releases the GIL, and a
-large batch runs as one shard of samples per core on threads (`step`). tests/test_kernels.py
-checks it against the numpy path, sharded and not.
+large batch runs as one range of samples per core on threads (`step`). tests/test_kernels.py
+checks it against the numpy path, on one thread and on two.
 
 Shapes: B samples, n modes (= free dofs), k re-linearised low modes, P quadrature points, m
 the non-zero dofs of a point's strain row (6 for an interior element), S sections (1 or B).
@@ -27,7 +27,7 @@ from .kernels_model import (  # noqa: F401  (re-exported: the tests reach the pi
     _point_strains, _propagate_mode, _rho, numba, sparse_strain_map,
 )
 
-#: Batches at least this large are stepped as one shard per core (`step`).
+#: Batches at least this large are stepped as one range of samples per core (`step`).
 PARALLEL_MIN_BATCH = 8
 
 
