@@ -201,7 +201,8 @@ class RotbeamEnv(gym.Env):
         return frame
 
     def save_animation(self, path: str | Path, fps: int | None = None) -> Path:
-        """Write the current episode (since reset) as an animation (.gif, or .mp4 with ffmpeg)."""
+        """Write the current episode (since reset) as an animation (.gif, or .mp4 through ffmpeg: on
+        PATH or from the `video` extra, imageio-ffmpeg)."""
         from .render import Renderer
 
         if self._renderer is None:

@@ -20,7 +20,8 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-from matplotlib.animation import FFMpegWriter, PillowWriter, writers
+import matplotlib
+from matplotlib.animation import FFMpegWriter, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
@@ -63,6 +64,22 @@ class _GifWriter(PillowWriter):
 
     def add(self, rgb: np.ndarray) -> None:
         self._frames.append(Image.fromarray(rgb).quantize(palette=self._palette, dither=Image.Dither.NONE))
+
+
+def _ffmpeg() -> str | None:
+    """The ffmpeg program for .mp4: the one on PATH, else the build the imageio-ffmpeg package
+    ships (the `video` extra); None when there is neither."""
+    exe = shutil.which("ffmpeg")
+    if exe is not None:
+        return exe
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError:  # (the package without a binary for this platform)
+        return None
 
 
 class Renderer:
@@ -204,9 +221,10 @@ class Renderer:
         suffix = path.suffix.lower()
         if suffix not in (".gif", ".mp4"):
             raise ValueError(f"animation path {str(path)!r}: unknown suffix {path.suffix!r}; use .gif or .mp4")
-        if suffix == ".mp4" and (shutil.which("ffmpeg") is None or not writers.is_available("ffmpeg")):
-            raise RuntimeError(f"cannot write {path}: .mp4 needs the program 'ffmpeg' on PATH, which is missing; "
-                               "install ffmpeg or save a .gif")
+        exe = _ffmpeg() if suffix == ".mp4" else None
+        if suffix == ".mp4" and exe is None:
+            raise RuntimeError(f"cannot write {path}: .mp4 needs ffmpeg, and there is none on PATH nor from the "
+                               "imageio-ffmpeg package; pip install 'rotbeam_env[video]', install ffmpeg, or save a .gif")
         if not trace:
             raise ValueError("save(): the trace is empty (reset the environment first)")
         with atomic_path(path, suffix=suffix) as tmp:
@@ -218,14 +236,15 @@ class Renderer:
                     for i in range(len(trace)):
                         writer.add(self.frame(trace[: i + 1]))
             else:
-                writer = FFMpegWriter(fps=fps)
                 for a in self._dynamic:  # full redraws through the public grab_frame
                     a.set_animated(False)
                 try:
-                    with writer.saving(self.fig, tmp, dpi=DPI):
-                        for i in range(len(trace)):
-                            self._draw(trace[: i + 1])
-                            writer.grab_frame()
+                    with matplotlib.rc_context({"animation.ffmpeg_path": exe}):
+                        writer = FFMpegWriter(fps=fps)
+                        with writer.saving(self.fig, tmp, dpi=DPI):
+                            for i in range(len(trace)):
+                                self._draw(trace[: i + 1])
+                                writer.grab_frame()
                 finally:
                     for a in self._dynamic:
                         a.set_animated(True)

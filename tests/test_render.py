@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import shutil
 import warnings
 
 import gymnasium as gym
@@ -11,7 +10,7 @@ import pytest
 from PIL import Image
 
 import rotbeam_env  # noqa: F401  (registers the environments)
-from rotbeam_env import assembly
+from rotbeam_env import assembly, render
 from rotbeam_env.render import BEAM_COLOR, MAGNIFY, Renderer
 
 ENV_ID = "rotbeam_env/SlewFlexible-v0"
@@ -116,17 +115,30 @@ def test_save_gif_has_one_frame_per_state(plant, renderer, tmp_path):
     assert [p.name for p in out.parent.iterdir()] == ["anim.gif"]  # no temporary left
 
 
-def test_save_rejects_unknown_suffix_and_mp4_without_ffmpeg(plant, renderer, tmp_path):
+def test_save_rejects_unknown_suffix_and_mp4_without_ffmpeg(plant, renderer, tmp_path, monkeypatch):
     _, model = plant
     trace = [state(model)]
     with pytest.raises(ValueError, match="suffix"):
         renderer.save(trace, tmp_path / "a.avi", fps=10)
-    if shutil.which("ffmpeg") is None:
-        with pytest.raises(RuntimeError, match="ffmpeg"):
-            renderer.save(trace, tmp_path / "a.mp4", fps=10)
-    else:
-        assert renderer.save(trace, tmp_path / "a.mp4", fps=10).stat().st_size > 0
-    assert not any(p.name.startswith(".") for p in tmp_path.iterdir())
+    monkeypatch.setattr(render, "_ffmpeg", lambda: None)
+    with pytest.raises(RuntimeError, match="ffmpeg"):
+        renderer.save(trace, tmp_path / "a.mp4", fps=10)
+    assert not any(tmp_path.iterdir())
+
+
+def test_save_mp4_has_a_frame_per_state(plant, renderer, tmp_path):
+    """An .mp4 through ffmpeg (on PATH, or imageio-ffmpeg's, a test dependency): one frame per
+    state of the trace, read back by ffmpeg itself, and no temporary left."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    if render._ffmpeg() is None:
+        pytest.skip("no ffmpeg")
+    _, model = plant
+    trace = [state(model, t=0.04 * i) for i in range(12)]
+    out = renderer.save(trace, tmp_path / "anim.mp4", fps=25)
+    frames, secs = imageio_ffmpeg.count_frames_and_secs(str(out))
+    assert frames == len(trace)
+    assert secs == pytest.approx(len(trace) / 25, abs=0.05)
+    assert [p.name for p in tmp_path.iterdir()] == ["anim.mp4"]
 
 
 def test_show_on_agg_warns_once(plant):
