@@ -23,6 +23,7 @@ class NoiseBlocks:
         self.pos = np.zeros(B, np.int64)  # rows of the block used
         self.gen: list = [None] * B  # the generator each block came from (None: no block)
         self.state: list = [None] * B  # its bit generator's state before the block
+        self.ok = np.zeros(B, bool)  # a block to draw from (a new generator comes with a reset: sync)
 
     def sync(self, i: int) -> None:
         """Generator i as one-by-one draws would have left it; its block is dropped."""
@@ -33,9 +34,18 @@ class NoiseBlocks:
         if self.pos[i]:
             g.standard_normal((int(self.pos[i]), self.k))
         self.gen[i] = None
+        self.ok[i] = False
 
     def draw(self, rngs, idx: np.ndarray) -> np.ndarray:
-        """The next row of each of the generators rngs[i], i in idx: (len(idx), k)."""
+        """The next row of each of the generators rngs[i], i in idx: (len(idx), k). A generator is
+        replaced only by a reset, which syncs it first, so a block is valid until synced or used up."""
+        if not (self.ok[idx].all() and (self.pos[idx] < self.rows).all()):
+            self._refill(rngs, idx)
+        out = self.buf[idx, self.pos[idx]]
+        self.pos[idx] += 1
+        return out
+
+    def _refill(self, rngs, idx: np.ndarray) -> None:
         for i in idx:
             g = rngs[i]
             if self.gen[i] is not g or self.pos[i] >= self.rows:
@@ -45,6 +55,4 @@ class NoiseBlocks:
                 self.buf[i] = g.standard_normal((self.rows, self.k))
                 self.pos[i] = 0
                 self.gen[i] = g
-        out = self.buf[idx, self.pos[idx]]
-        self.pos[idx] += 1
-        return out
+                self.ok[i] = True
