@@ -23,9 +23,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from .kernels_model import (  # noqa: F401  (re-exported: the tests reach the pieces through kernels)
-    AVAILABLE, FASTMATH, _curvature_mode, _gradient, _hessian, _jacobian_lu, _jit, _lu, _lu_solve, _norm, _norm_w,
-    _point_strains, _propagate_mode, _rho, numba, sparse_strain_map,
+    AVAILABLE, FASTMATH, _gradient, _hessian, _jacobian_lu, _jit, _lu, _lu_solve, _norm, _norm_w, _point_strains, _rho,
+    numba, sparse_strain_map,
 )
+from .kernels_propagator import _curvature_mode, _propagate_mode  # noqa: F401  (re-exported, as above)
 
 #: Batches at least this large are stepped as one range of samples per core (`step`).
 PARALLEL_MIN_BATCH = 8
@@ -188,9 +189,9 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
         if alive:
             sl, ro = max_slope[bi], max_rot[bi]
             for p in range(idx.shape[0]):
-                _point_strains(p, sec, q, idx, C, s)
-                sl = max(sl, abs(s[1]))
-                ro = max(ro, abs(s[3]))
+                _, slope_p, _, rot_p = _point_strains(p, sec, q, idx, C)
+                sl = max(sl, abs(slope_p))
+                ro = max(ro, abs(rot_p))
             max_slope[bi], max_rot[bi] = sl, ro
             qn2[bi] += 0.5 * tau * (n2 + n2_prev)
             if big > too_far:  # a deflection of ten lengths: divergence

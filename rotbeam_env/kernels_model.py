@@ -1,5 +1,5 @@
 """Compiled pieces of the model for `kernels` (numba): per-sample rho, the Newton Jacobian as LU
-factors, the strain energy at a point, and the exact propagator of one mode.
+factors, the strain energy at a point (the propagator of one mode: `kernels_propagator`).
 
 Each function mirrors a numpy reference named in its docstring (tests/test_kernels.py compares
 them). Shapes as in `kernels`: B samples, n modes, P quadrature points, m dofs per point row.
@@ -34,11 +34,11 @@ def _guard_cache(here: Path | None = None) -> None:
     numba keys a cached function by its own source file only, so a cached `kernels._step` would
     keep running its compiled copy of a helper from this file after the helper has changed
     (numba's documented limitation: callees in other files are not tracked). The sources are
-    fingerprinted together; on a new fingerprint the cache files of both modules go, before
+    fingerprinted together; on a new fingerprint the cache files of every kernels module go, before
     any is loaded. Where the package directory is read-only, numba caches elsewhere and the
     installed sources cannot change anyway."""
     here = Path(__file__).resolve().parent if here is None else here  # (a directory: tests)
-    sources = [here / name for name in ("kernels_model.py", "kernels.py")]
+    sources = [here / name for name in ("kernels_model.py", "kernels_propagator.py", "kernels.py")]
     try:
         digest = hashlib.sha256(b"".join(f.read_bytes() for f in sources)).hexdigest()
         cache = here / "__pycache__"
@@ -59,13 +59,16 @@ if AVAILABLE:
     _guard_cache()
 
 
-def _jit():
+def _jit(inline: bool = False):
     """numba.njit, cached on disk (the first call on a machine compiles, about 30 s for the step),
-    GIL released; the plain Python function where numba is missing."""
+    GIL released; the plain Python function where numba is missing. `inline`: inlined into its
+    callers by numba itself (for the small helpers of the point loops, whose row views cost a
+    reference count each when called)."""
     def wrap(f):
         if not AVAILABLE:
             return f
-        return numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)(f)
+        return numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH,
+                          inline="always" if inline else "never")(f)
 
     return wrap
 
@@ -133,13 +136,44 @@ def _hessian(a, c, b, t, EA, EI, EI4, GA, GI, quartic, H):
     H[3, 0], H[3, 1], H[3, 2], H[3, 3] = hat, hct, hbt, htt
 
 
-@_jit()
-def _point_strains(p, sec, q, idx, C, s):
-    for a in range(4):
-        acc = 0.0
-        for j in range(idx.shape[1]):
-            acc += C[sec, p, a, j] * q[idx[p, j]]
-        s[a] = acc
+@_jit(inline=True)
+def _point_strains(p, sec, q, idx, C):
+    """The strains (a, c, b, t) at point p from q (nf,), on row views of the point's coefficients
+    (4D indexing in the inner loop costs 1.5x); a tuple, not an array (no view per point)."""
+    ip = idx[p]
+    c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
+    s0 = s1 = s2 = s3 = 0.0
+    for j in range(idx.shape[1]):
+        x = q[ip[j]]
+        s0 += c0[j] * x
+        s1 += c1[j] * x
+        s2 += c2[j] * x
+        s3 += c3[j] * x
+    return s0, s1, s2, s3
+
+
+@_jit(inline=True)
+def _eps(a, c):
+    """The axial Green strain a + (a^2 + c^2)/2 (membrane.py)."""
+    return a + 0.5 * (a * a + c * c)
+
+
+@_jit(inline=True)
+def _element_strains(e, nq, nq_avg, sec, q, idx, C, weights, st):
+    """st (nq, 4) = the strains at the nq points of pass e (an element's points when the membrane
+    strain is averaged, nq_avg > 0; else the single point e); returns (eps_bar, L_e), the
+    element-mean membrane strain and the element length (0, 0 when not averaged)."""
+    ebar, Le = 0.0, 0.0
+    for k in range(nq):
+        p = e * nq + k
+        s0, s1, s2, s3 = _point_strains(p, sec, q, idx, C)
+        st[k, 0], st[k, 1], st[k, 2], st[k, 3] = s0, s1, s2, s3
+        if nq_avg > 0:
+            ebar += weights[p] * _eps(s0, s1)
+            Le += weights[p]
+    if nq_avg > 0:
+        ebar /= Le
+    return ebar, Le
 
 
 # -- rho (integrator.Stepper.rho) for one sample -------------------------------------------------
@@ -172,26 +206,8 @@ def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, id
         nq = nq_avg if nq_avg > 0 else 1  # points per pass: an element's (averaged) or one
         st = np.empty((nq, 4))
         for e in range(idx.shape[0] // nq):
-            # the points' strains from their dofs, the energy gradient, and back onto the dofs, on
-            # row views of the points' coefficients (4D indexing in the inner loops costs 1.5x)
-            ebar, Le = 0.0, 0.0
-            for k in range(nq):
-                p = e * nq + k
-                ip = idx[p]
-                c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
-                s0 = s1 = s2 = s3 = 0.0
-                for j in range(m):
-                    x = q[ip[j]]
-                    s0 += c0[j] * x
-                    s1 += c1[j] * x
-                    s2 += c2[j] * x
-                    s3 += c3[j] * x
-                st[k, 0], st[k, 1], st[k, 2], st[k, 3] = s0, s1, s2, s3
-                if nq_avg > 0:
-                    ebar += weights[p] * (s0 + 0.5 * (s0 * s0 + s1 * s1))
-                    Le += weights[p]
-            if nq_avg > 0:
-                ebar /= Le
+            # the points' strains from their dofs, the energy gradient, and back onto the dofs
+            ebar, Le = _element_strains(e, nq, nq_avg, sec, q, idx, C, weights, st)
             for k in range(nq):
                 p = e * nq + k
                 ip = idx[p]
@@ -201,7 +217,7 @@ def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, id
                 wp = weights[p]
                 g0, g1, g2, g3 = wp * g[0], wp * g[1], wp * g[2], wp * g[3]
                 if nq_avg > 0:  # the element-mean membrane strain (membrane.gradient)
-                    x = wp * EA * (ebar - (s0 + 0.5 * (s0 * s0 + s1 * s1)))
+                    x = wp * EA * (ebar - _eps(s0, s1))
                     g0 += x * (1.0 + s0)
                     g1 += x * s1
                 for j in range(m):
@@ -330,31 +346,8 @@ def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, id
         mark = np.full(nf, -1, np.int64)  # the element that last listed a dof
         ud = np.empty(nq * m, np.int64)  # the element's distinct dofs
         for e in range(idx.shape[0] // nq):
-            ebar, Le = 0.0, 0.0
+            ebar, Le = _element_strains(e, nq, nq_avg, sec, q, idx, C, weights, st)
             nu = 0
-            for k in range(nq):
-                p = e * nq + k
-                ip = idx[p]
-                c0, c1, c2, c3 = C[sec, p, 0], C[sec, p, 1], C[sec, p, 2], C[sec, p, 3]
-                s0 = s1 = s2 = s3 = 0.0
-                for j in range(m):
-                    x = q[ip[j]]
-                    s0 += c0[j] * x
-                    s1 += c1[j] * x
-                    s2 += c2[j] * x
-                    s3 += c3[j] * x
-                st[k, 0], st[k, 1], st[k, 2], st[k, 3] = s0, s1, s2, s3
-                if nq_avg > 0:
-                    ebar += weights[p] * (s0 + 0.5 * (s0 * s0 + s1 * s1))
-                    Le += weights[p]
-                    for j in range(m):
-                        G[ip[j]] += weights[p] * (c0[j] * (1.0 + s0) + c1[j] * s1)
-                        if mark[ip[j]] != e:  # (padding repeats index 0: list each dof once)
-                            mark[ip[j]] = e
-                            ud[nu] = ip[j]
-                            nu += 1
-            if nq_avg > 0:
-                ebar /= Le
             for k in range(nq):
                 p = e * nq + k
                 ip = idx[p]
@@ -362,8 +355,14 @@ def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, id
                 s0, s1 = st[k, 0], st[k, 1]
                 _hessian(s0, s1, st[k, 2], st[k, 3], EA, EI, EI4, GA, GI, quartic, H)
                 if nq_avg > 0:  # membrane.tangent, pointwise part
-                    x = EA * (ebar - (s0 + 0.5 * (s0 * s0 + s1 * s1)))
+                    x = EA * (ebar - _eps(s0, s1))
                     da, dc = 1.0 + s0, s1
+                    for j in range(m):  # G_e, and the element's distinct dofs
+                        G[ip[j]] += weights[p] * (c0[j] * da + c1[j] * dc)
+                        if mark[ip[j]] != e:  # (padding repeats index 0: list each dof once)
+                            mark[ip[j]] = e
+                            ud[nu] = ip[j]
+                            nu += 1
                     H[0, 0] += x - EA * da * da
                     H[1, 1] += x - EA * dc * dc
                     H[0, 1] -= EA * da * dc
@@ -403,81 +402,3 @@ def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, id
             J[i, j] = -D[i, j] * We[j] - w * Ghat[bi, i, j] * Wd[j]
         J[i, i] += 1.0
     _lu(J, LU, piv)
-
-
-# -- propagators of one mode (propagator.propagate_stiffness) -----------------------------------
-@_jit()
-def _expm4(Z, F):
-    """exp of a 4x4 matrix by scaled Taylor series (18 terms) and squaring (propagator._expm)."""
-    norm = 0.0
-    for j in range(4):
-        col = 0.0
-        for i in range(4):
-            col += abs(Z[i, j])
-        norm = max(norm, col)
-    s = max(0, int(math.ceil(math.log2(max(norm, 1e-300) / 0.5))))
-    Zs = Z / (2.0**s)
-    term = np.eye(4)
-    F[:, :] = np.eye(4)
-    for k in range(1, 19):
-        term = (term @ Zs) / k
-        F += term
-    for _ in range(s):
-        F[:, :] = F @ F
-
-
-@_jit()
-def _propagate_mode(k, c, t, out):
-    """out = (E00, E01, E10, E11, P0_eta, P0_deta, P2_eta, P2_deta) of a mode of stiffness k [1/s^2]."""
-    if abs(k) * t * t < 1e-2 and t > 0.0:
-        sigma = math.sqrt(max(abs(k), 1e-300))
-        if not sigma > 1e-150:
-            sigma = 1.0
-        Z = np.zeros((4, 4))
-        F = np.empty((4, 4))
-        Z[0, 1] = sigma * t
-        Z[1, 0] = -(k / sigma) * t
-        Z[1, 1] = -c * t
-        Z[1, 2] = t
-        Z[2, 3] = 1.0
-        _expm4(Z, F)
-        p0e, p0d = F[0, 2] / sigma, F[1, 2]
-        out[0], out[1], out[2], out[3] = F[0, 0], F[0, 1] / sigma, F[1, 0] * sigma, F[1, 1]
-        out[4], out[5] = p0e, p0d
-        out[6], out[7] = t * p0e - F[0, 3] / sigma * t, t * p0d - F[1, 3] * t
-        return
-    sig = 0.5 * c
-    D = sig * sig - k
-    if abs(D) * t * t < 1e-8:
-        e = math.exp(-sig * t)
-        eC, eS = e * (1.0 + D * t * t / 2), e * t * (1.0 + D * t * t / 6)
-    elif D < 0.0:
-        w = math.sqrt(-D)
-        e = math.exp(-sig * t)
-        eC, eS = e * math.cos(w * t), e * math.sin(w * t) / w
-    else:
-        r = math.sqrt(D)
-        l1 = -k / (sig + r) if sig + r > 0.0 else -sig + r
-        l2 = -sig - r
-        e1, e2 = math.exp(l1 * t), math.exp(l2 * t)
-        eC, eS = 0.5 * (e1 + e2), 0.5 * (e1 - e2) / r
-    E00 = eC + sig * eS
-    G1 = (1.0 - E00) / k
-    R0 = (t - eS - c * G1) / k
-    out[0], out[1], out[2], out[3] = E00, eS, -k * eS, eC - sig * eS
-    out[4], out[5] = G1, eS
-    out[6], out[7] = t * G1 - R0, t * eS - G1
-
-
-@_jit()
-def _curvature_mode(pe, k, c, omega, t, h, out2):
-    """propagator.curvature_response of one mode with the mask of Stepper._curvature_of."""
-    y0 = pe[4]
-    y1 = t * pe[4] - pe[6]
-    y2 = (0.5 * t * t - c * y1 - y0) / k
-    qe = 2.0 * y2 / (h * h) - y1 / h
-    qd = 2.0 * y1 / (h * h) - y0 / h
-    zeta = c / (2.0 * omega)
-    if not (k * h * h > 4.0 and zeta >= 0.05) or not (math.isfinite(qe) and math.isfinite(qd)):
-        qe = qd = 0.0
-    out2[0], out2[1] = qe, qd

@@ -57,7 +57,7 @@ def test_changed_kernel_source_clears_the_cached_machine_code(tmp_path):
     kernel source changes, and keeps them while none does."""
     from rotbeam_env.kernels_model import _guard_cache
 
-    for name in ("kernels_model.py", "kernels.py"):
+    for name in ("kernels_model.py", "kernels_propagator.py", "kernels.py"):
         (tmp_path / name).write_text(f"# {name}\n")
     cache = tmp_path / "__pycache__"
     _guard_cache(tmp_path)
