@@ -275,21 +275,58 @@ step_serial = _jit()(_step)
 _pool = None  # (pid, ThreadPoolExecutor) of the helper threads
 #: Threads on a large batch: one per core this process may use, at most two (as measured)
 _WORKERS = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)
+#: How a large batch is shared out: "auto" (numba's OpenMP threading layer where it loads, else
+#: helper threads), "pool" (helper threads), "serial". For benchmarks and tests.
+SHARING = os.environ.get("ROTBEAM_SHARING", "auto")
+_omp = None  # (pid, usable) once this process has launched the OpenMP step
+
+
+def _ranges(args, chunks):
+    """`_step` on `chunks` equal ranges of the batch, one OpenMP thread each (numba's parallel loop;
+    the main thread steps the first)."""
+    B = args[9].shape[0]
+    for c in numba.prange(chunks):
+        step_serial(*args, B * c // chunks, B * (c + 1) // chunks)
+
+
+if AVAILABLE:
+    _ranges = numba.njit(cache=True, nogil=True, parallel=True)(_ranges)
+
+
+def _omp_usable() -> bool:
+    """Whether this process may step a batch by `_ranges`: numba's OpenMP layer is the one that
+    loads (its workers spin a few ms before sleeping, so a step after a short pause reaches them at
+    once; the default work queue wakes them through the OS, as helper threads do), and this process
+    is not a fork of one that launched it (GNU OpenMP does not survive a fork)."""
+    if _omp is None:
+        return True  # not yet launched here: the first launch tells (`step`)
+    return _omp[0] == os.getpid() and _omp[1]
 
 
 def step(*args):
     """`_step` (args as there, without lo and hi) on every sample: on one thread, or, for a batch
-    of at least PARALLEL_MIN_BATCH called from the main thread, as one range of samples per core,
-    the main thread stepping the first itself while helper threads step the others (the serial
-    kernel releases the GIL; the ranges share the arrays, nothing is sliced). A caller that runs
-    its own threads (simulate's chunks, a threaded dask worker) is left alone. Measured on 64
-    slender arms, interleaved runs: two ranges 1.4-1.8x the serial kernel (a helper thread wakes
-    0.05-0.5 ms late on this VM; finer chunks shared between the threads were no faster); numba's
-    own parallel loop (prange) no faster than serial, so it is not used."""
-    global _pool
+    of at least PARALLEL_MIN_BATCH called from the main thread, as one range of samples per core
+    (the ranges share the arrays, nothing is sliced; each sample writes only its own rows).
+
+    The ranges run on numba's OpenMP threading layer where it loads: its worker spins for a few
+    ms after a step (GNU OpenMP's default, GOMP_SPINCOUNT), so the next step, after the env's
+    numpy work in between, finds it awake. Elsewhere (no OpenMP runtime; a child forked from a
+    process that used it) the main thread steps the first range and helper threads the others; a
+    helper thread blocked on a lock wakes through the OS, 0.1-0.7 ms late on this VM, twice a step
+    (its start and the main thread's wait for it). Measured on 64 slender arms with 0.7 ms of
+    other work between steps: serial 2.92 ms, helper threads 3.15 ms, OpenMP 2.04 ms (medians).
+    A caller that runs its own threads (simulate's chunks, a threaded dask worker) is left alone:
+    its calls are serial. ROTBEAM_SHARING=pool|serial in the environment chooses a way (tests)."""
+    global _pool, _omp
     B = args[9].shape[0]
-    if B < PARALLEL_MIN_BATCH or _WORKERS < 2 or threading.current_thread() is not threading.main_thread():
+    if (B < PARALLEL_MIN_BATCH or _WORKERS < 2 or SHARING == "serial"
+            or threading.current_thread() is not threading.main_thread()):
         return step_serial(*args, 0, B)
+    if SHARING != "pool" and _omp_usable():
+        _ranges(args, _WORKERS)
+        if _omp is None:
+            _omp = (os.getpid(), numba.threading_layer() == "omp")
+        return
     if _pool is None or _pool[0] != os.getpid():  # (a forked child inherits no worker threads)
         _pool = (os.getpid(), ThreadPoolExecutor(_WORKERS - 1, thread_name_prefix="rotbeam-kernel"))
     cuts = [B * i // _WORKERS for i in range(_WORKERS + 1)]

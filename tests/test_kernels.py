@@ -230,9 +230,30 @@ def test_model_variants_equal_numpy(monkeypatch, path, overrides, law, t_end):
     assert new.meta["evaluations"] == ref.meta["evaluations"]
 
 
+@pytest.mark.parametrize("sharing", ["auto", "pool"])
+def test_shared_out_batch_equals_serial_bit_for_bit(monkeypatch, sharing):
+    """However a batch is shared out (numba's OpenMP loop, helper threads), each sample's arithmetic
+    is its own: 16 envs over 30 steps give exactly the serial kernel's numbers."""
+    def run(mode):
+        monkeypatch.setattr(kernels, "SHARING", mode)
+        envs = gym.make_vec("rotbeam_env/SlewFlexible-v0", num_envs=16, vectorization_mode="vector_entry_point")
+        out = [envs.reset(seed=3)[0]]
+        for a in np.random.default_rng(5).uniform(-1.0, 1.0, (30, 16, 1)).astype(np.float32):
+            out.append(envs.step(a)[0])
+        q = envs.unwrapped.core.plant.q()
+        envs.close()
+        return np.array(out), q
+
+    o_ref, q_ref = run("serial")
+    o_new, q_new = run(sharing)
+    np.testing.assert_array_equal(q_new, q_ref)
+    np.testing.assert_array_equal(o_new, o_ref)
+
+
 @pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
 def test_sharded_batch_works_in_a_forked_child():
-    """A child forked after the shard threads exist steps a batch too (it makes its own threads)."""
+    """A child forked after its parent has shared out a batch (by OpenMP, which does not survive a
+    fork, or by helper threads, which a child does not inherit) steps a batch too."""
     import multiprocessing as mp
 
     def run(q):
@@ -240,13 +261,13 @@ def test_sharded_batch_works_in_a_forked_child():
         envs.reset(seed=1)
         q.put(envs.step(np.zeros((8, 1), np.float32))[0])
 
-    run(parent := mp.get_context("fork").SimpleQueue())  # the parent's shard pool now exists
+    run(parent := mp.get_context("fork").SimpleQueue())  # the parent has shared out a batch
     here = parent.get()
     q = mp.get_context("fork").SimpleQueue()
     p = mp.get_context("fork").Process(target=run, args=(q,))
     p.start()
     p.join(120)
-    if p.is_alive():  # hung: the shard threads it inherited do not exist
+    if p.is_alive():  # hung: on threads it did not inherit
         p.terminate()
     assert p.exitcode == 0
     np.testing.assert_array_equal(q.get(), here)
