@@ -259,7 +259,7 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
         R[:] = Rt
         q[:] = qt
         nR, scale = nRt, scale_t
-        stale = (not stale and slow) or (it + 1 >= max_newton // 2)
+        stale = slow and (not stale or it + 1 >= max_newton // 2)  # (newton.ChordNewton._newton)
     fin = True
     for i in range(n):
         for j in range(n):

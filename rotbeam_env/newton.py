@@ -56,8 +56,7 @@ class ChordNewton:
         R, q1, nR, scale = residual(r1)
         Jinv = self._Jinv[idx]
         # a sample's last Jacobian is reused while it contracts the residual by 4 per iteration
-        # and refreshed at the current iterate where it does not (`stale`); after max_newton / 2
-        # iterations every unconverged sample refreshes at each iteration (plain Newton)
+        # and refreshed at the current iterate where it does not (`stale`)
         stale = ~self._J_ok[idx]
         for it in range(self.max_newton + self.max_newton // 2):
             stale &= ~ok
@@ -90,8 +89,12 @@ class ChordNewton:
             slow = (lam < 1.0) | ~(nR_t <= 0.25 * nR)
             r1, R, q1, nR, scale = trial, R_t, q_t, nR_t, scale_t
             # a reused Jacobian that contracts by less than 4 (or needed backtracking) is refreshed;
-            # after max_newton / 2 iterations every unconverged sample refreshes at each iteration
-            stale = ~ok & (~stale & slow | (it + 1 >= self.max_newton // 2))
+            # after max_newton / 2 iterations so is a fresh one that did (plain Newton where the
+            # chord stalls). A chord iteration that still contracts keeps its Jacobian however
+            # long it runs: refreshing every sample after max_newton / 2 iterations, as before,
+            # spent a Jacobian (the cost of 7 residuals) on the last correction of 40 % of the
+            # slender arm's steps (0.89 -> 0.52 Jacobians a step, the same residual count)
+            stale = ~ok & slow & (~stale | (it + 1 >= self.max_newton // 2))
         self._Jinv[idx] = Jinv
         self._J_ok[idx] = np.isfinite(Jinv).all((-1, -2))
         return r1, ok

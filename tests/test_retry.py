@@ -45,4 +45,7 @@ def test_retry_is_the_same_on_both_paths(monkeypatch):
     tip_np, _, r_np = aggressive_episodes(monkeypatch, "numpy")
     tip_nb, _, r_nb = aggressive_episodes(monkeypatch, "numba")
     assert r_nb == r_np > 0
-    assert np.abs(tip_nb - tip_np).max() < 1e-9 * np.abs(tip_np).max()
+    # At 3 % of L the chord iterations converge linearly to the solve's tolerance (rtol = 1e-6), so
+    # where rounding tips one path's convergence test an iteration earlier the two differ by about
+    # that much (measured: 4e-8 of the peak, from one step on); a kernel error would be far larger.
+    assert np.abs(tip_nb - tip_np).max() < 1e-6 * np.abs(tip_np).max()
