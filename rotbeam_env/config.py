@@ -11,6 +11,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, ClassVar, Literal, Union
 
+import numpy as np
 import yaml
 
 __all__ = ["ConfigError", "Config", "BeamConfig", "BoxSection", "DirectSection", "SectionConfig", "SECTION_TYPES",
@@ -375,14 +376,32 @@ def load_config(path: str | Path | None = None, overrides: Sequence[str] = ()) -
         raise ConfigError(f"{path}: {exc}") from None
 
 
-def section_properties(cfg: Config | SectionConfig):
-    """SectionProperties (rotbeam_env.section) of the configured box or direct section (physics.md §3)."""
+def section_properties(cfg: Config | SectionConfig, batch: Mapping[str, np.ndarray] | None = None):
+    """SectionProperties (rotbeam_env.section) of the configured box or direct section (physics.md §3).
+
+    batch: per-sample values of numeric section keys, {"section.KEY" or "section.material.KEY":
+    array (S,)}, which replace the configured ones: then one SectionProperties of arrays (S,),
+    the S sections computed together (as S configs with those values would give them; each value
+    checked with a message naming the key and the sample)."""
     from . import section as sec  # imported here so the configuration does not depend on the section code
+    from .materials import get_material
 
     part = cfg.section if isinstance(cfg, Config) else cfg
     values = {k: _plain(getattr(part, k)) for k in _keys(type(part))}
+    for key, v in (batch or {}).items():
+        name = key.removeprefix("section.")
+        v = np.asarray(v, dtype=float)
+        if name.startswith("material.") and "material" in values:
+            ply = get_material(values["material"], key="section.material")
+            mat = {f.name: getattr(ply, f.name) for f in dataclasses.fields(ply)}
+            mat[name.split(".", 1)[1]] = v
+            values["material"] = mat
+        elif name in values and name not in ("type", "layup", "material"):
+            values[name] = v
+        else:
+            raise ConfigError(f"{key}: not a numeric key of section.type = {part.type!r}")
     if isinstance(part, DirectSection):
         return sec.direct_section(**values)
-    if values["shear_coefficient"] == "energy":
+    if isinstance(values["shear_coefficient"], str):  # "energy"
         values["shear_coefficient"] = None  # box_section then computes kappa by the energy method
     return sec.box_section(**values)

@@ -21,27 +21,29 @@ __all__ = [
 
 
 def reduced_stiffness(ply: Ply) -> np.ndarray:
-    """Plane-stress reduced stiffness Q of a ply in its material axes [Pa], shape (3, 3)."""
-    d = 1.0 - ply.nu12 * ply.nu21
-    return np.array(
-        [
-            [ply.E1 / d, ply.nu12 * ply.E2 / d, 0.0],
-            [ply.nu12 * ply.E2 / d, ply.E2 / d, 0.0],
-            [0.0, 0.0, ply.G12],
-        ]
-    )
+    """Plane-stress reduced stiffness Q of a ply in its material axes [Pa], shape (3, 3), or
+    (S, 3, 3) for a batch of plies (array fields (S,))."""
+    E1, E2, G12, nu12 = (np.asarray(getattr(ply, k), dtype=float) for k in ("E1", "E2", "G12", "nu12"))
+    d = 1.0 - nu12 * (nu12 * E2 / E1)  # 1 - nu12 nu21
+    q = np.zeros(np.broadcast_shapes(E1.shape, E2.shape, G12.shape, nu12.shape) + (3, 3))
+    q[..., 0, 0] = E1 / d
+    q[..., 0, 1] = q[..., 1, 0] = nu12 * E2 / d
+    q[..., 1, 1] = E2 / d
+    q[..., 2, 2] = G12
+    return q
 
 
 def transformed_stiffness(q: np.ndarray, angles_deg: np.ndarray | Sequence[float]) -> np.ndarray:
-    """Reduced stiffness Qbar(theta) in the wall frame (x, s) [Pa], shape angles.shape + (3, 3).
+    """Reduced stiffness Qbar(theta) in the wall frame (x, s) [Pa], shape q.shape[:-2] + angles.shape + (3, 3).
 
-    q: (3, 3) orthotropic Q of `reduced_stiffness`; theta [deg] is the fibre angle measured
+    q: (..., 3, 3) orthotropic Q of `reduced_stiffness`; theta [deg] is the fibre angle measured
     from the beam axis x towards the contour direction s.
     """
     t = np.deg2rad(np.asarray(angles_deg, dtype=float))
     c, s = np.cos(t), np.sin(t)
     c2, s2, cs = c * c, s * s, c * s
-    q11, q22, q12, q66 = q[0, 0], q[1, 1], q[0, 1], q[2, 2]
+    lead = (Ellipsis,) + (None,) * t.ndim  # q's batch axes against the angles' axes
+    q11, q22, q12, q66 = (q[(Ellipsis, i, j)][lead] for i, j in ((0, 0), (1, 1), (0, 1), (2, 2)))
     b11 = q11 * c2 * c2 + 2.0 * (q12 + 2.0 * q66) * c2 * s2 + q22 * s2 * s2
     b22 = q11 * s2 * s2 + 2.0 * (q12 + 2.0 * q66) * c2 * s2 + q22 * c2 * c2
     b12 = (q11 + q22 - 4.0 * q66) * c2 * s2 + q12 * (c2 * c2 + s2 * s2)
@@ -52,12 +54,15 @@ def transformed_stiffness(q: np.ndarray, angles_deg: np.ndarray | Sequence[float
     return np.stack(rows, -2)
 
 
-def _through_thickness_moment(qbar: np.ndarray, ply_thickness: float, power: int) -> np.ndarray:
-    """sum_k Qbar_k int n^power dn over ply k, plies stacked from n = -e/2 to n = +e/2."""
-    n_ply = qbar.shape[0]
-    n = ply_thickness * (np.arange(n_ply + 1) - 0.5 * n_ply)  # ply interfaces, inner to outer
-    weights = np.diff(n ** (power + 1)) / (power + 1)
-    return np.einsum("k,kij->ij", weights, qbar)
+def _through_thickness_moment(qbar: np.ndarray, ply_thickness, power: int) -> np.ndarray:
+    """sum_k Qbar_k int n^power dn over ply k, plies stacked from n = -e/2 to n = +e/2.
+
+    qbar (..., K, 3, 3); ply_thickness a float or an array of qbar's batch shape."""
+    n_ply = qbar.shape[-3]
+    t = np.asarray(ply_thickness, dtype=float)[..., None]
+    n = t * (np.arange(n_ply + 1) - 0.5 * n_ply)  # ply interfaces, inner to outer
+    weights = np.diff(n ** (power + 1), axis=-1) / (power + 1)
+    return (weights[..., None, None] * qbar).sum(-3)
 
 
 def laminate_abd(
@@ -135,17 +140,20 @@ def closed_section_wall(ply: Ply, angles_deg: Sequence[float], wall_thickness: f
     Dbar66 = D66 - D26^2/D22. The same rule applied to the n^4 moments F = sum Qbar int n^4 dn
     gives Fbar11 = F11 - F12^2/F22 (each through-thickness mode with its own free hoop
     strain), which reduces to E* e^5/80 for a homogeneous laminate, like Dbar11 to E* e^3/12.
+    A batch of plies (array fields (S,)) or of wall thicknesses gives moduli of shape (S,).
     """
     angles = _check_layup(angles_deg)
     e = admissible_number("section.wall", wall_thickness)
-    qbar = transformed_stiffness(reduced_stiffness(ply), angles)
+    qbar = transformed_stiffness(reduced_stiffness(ply), angles)  # (..., K, 3, 3)
+    e = np.broadcast_to(e, qbar.shape[:-3]) if qbar.ndim > 3 else e
     a, d, f = (_through_thickness_moment(qbar, e / angles.size, p) for p in (0, 2, 4))
+    out = lambda x: float(x) if np.ndim(x) == 0 else x  # noqa: E731  (floats for one ply, arrays for a batch)
     return WallModuli(
-        Abar11=float(a[0, 0] - a[0, 1] ** 2 / a[1, 1]),
-        Abar66=float(a[2, 2] - a[1, 2] ** 2 / a[1, 1]),
-        Dbar11=float(d[0, 0] - d[0, 1] ** 2 / d[1, 1]),
-        Dbar66=float(d[2, 2] - d[1, 2] ** 2 / d[1, 1]),
-        Fbar11=float(f[0, 0] - f[0, 1] ** 2 / f[1, 1]),
+        Abar11=out(a[..., 0, 0] - a[..., 0, 1] ** 2 / a[..., 1, 1]),
+        Abar66=out(a[..., 2, 2] - a[..., 1, 2] ** 2 / a[..., 1, 1]),
+        Dbar11=out(d[..., 0, 0] - d[..., 0, 1] ** 2 / d[..., 1, 1]),
+        Dbar66=out(d[..., 2, 2] - d[..., 1, 2] ** 2 / d[..., 1, 1]),
+        Fbar11=out(f[..., 0, 0] - f[..., 0, 1] ** 2 / f[..., 1, 1]),
         rho=ply.rho,
         thickness=e,
     )

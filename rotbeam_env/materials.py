@@ -7,6 +7,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+import numpy as np
+
 __all__ = ["Ply", "MATERIALS", "get_material", "admissible_number"]
 
 
@@ -15,10 +17,21 @@ def admissible_number(key: str, value: Any, *, strict: bool = True, allow_inf: b
 
     ``allow_inf`` admits +inf (a limit such as rigid shear); NaN and -inf are never admissible.
     The message names the key, the value and the admissible range, so a bad config entry
-    is found without a debugger.
+    is found without a debugger. A numpy array of numbers (a batch of samples, as the per-sample
+    sections of a vector env) is checked entry by entry and returned as a float array; the
+    message then names the first inadmissible entry and its sample index.
     """
     bound = "> 0" if strict else ">= 0"
     rule = f"must be a number {bound} (+inf allowed)" if allow_inf else f"must be a finite number {bound}"
+    if isinstance(value, np.ndarray) and value.ndim > 0:
+        if value.dtype.kind not in "iuf":
+            raise ValueError(f"{key} = {value!r} is not admissible: {rule}")
+        x = value.astype(float)
+        ok = ~np.isnan(x) & (np.isfinite(x) | allow_inf & (x > 0)) & ((x > 0.0) if strict else (x >= 0.0))
+        if not ok.all():
+            i = int(np.flatnonzero(~ok.ravel())[0])
+            raise ValueError(f"{key} = {x.ravel()[i]} (sample {i}) is not admissible: {rule}")
+        return x
     # bool is an int subclass; True as a modulus is always a mistake.
     number = None if isinstance(value, bool) else _as_float(value)
     ok = (
@@ -44,7 +57,8 @@ class Ply:
     """Unidirectional ply in its material axes (1 = fibre, 2 = transverse, in-plane).
 
     E1, E2: Young's moduli [Pa]; G12: in-plane shear modulus [Pa]; nu12: major Poisson
-    ratio [-]; rho: density [kg/m^3]. Transverse-shear and out-of-plane constants
+    ratio [-]; rho: density [kg/m^3]; each a float, or a numpy array (S,) for a batch of S plies
+    (the laminate and section functions then broadcast over it). Transverse-shear and out-of-plane constants
     (G13, G23, nu13, nu23) are not needed: the wall's transverse shear is neglected (§2).
     """
 
@@ -58,10 +72,15 @@ class Ply:
         for name in ("E1", "E2", "G12", "nu12", "rho"):
             object.__setattr__(self, name, admissible_number(f"ply.{name}", getattr(self, name)))
         # Positive-definite plane-stress compliance needs nu12 * nu21 = nu12^2 E2/E1 < 1.
-        bound = math.sqrt(self.E1 / self.E2)
-        if not self.nu12 < bound:
+        bound = np.sqrt(self.E1 / self.E2)
+        bad = np.flatnonzero(~np.atleast_1d(self.nu12 < bound))
+        if bad.size:  # (fields may be arrays: a batch of plies, one per sample)
+            i = int(bad[0])
+            nu, b = np.broadcast_to(self.nu12, np.shape(bound)), np.atleast_1d(bound)
+            at = f" (sample {i})" if np.ndim(bound) else ""
             raise ValueError(
-                f"ply.nu12 = {self.nu12} is not admissible: must satisfy 0 < nu12 < sqrt(E1/E2) = {bound:.6g}"
+                f"ply.nu12 = {np.atleast_1d(nu)[i]}{at} is not admissible: must satisfy 0 < nu12 < sqrt(E1/E2) = "
+                f"{b[i]:.6g}"
             )
 
     @property

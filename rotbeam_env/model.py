@@ -86,7 +86,8 @@ class BeamModel:
 def _stack(sections) -> dict[str, np.ndarray]:
     seq = list(sections) if isinstance(sections, Sequence) else [sections]
     names = ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")
-    out = {k: np.array([getattr(s, k) for s in seq], float) for k in names}
+    # (a SectionProperties of arrays (S,), from batched inputs, holds S sections)
+    out = {k: np.concatenate([np.atleast_1d(np.asarray(getattr(s, k), float)) for s in seq]) for k in names}
     eb = np.isinf(out["GAs"])
     if eb.any() and not eb.all():
         raise ValueError("section.GAs: a batch must be all Euler-Bernoulli (inf) or all finite")

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import assembly, element
 from .config import Config, section_properties
-from .env_config import EnvConfig, plant_override
+from .env_config import EnvConfig
 from .integrator import Stepper, modal_system
 from .laws import ConstantAcceleration
 from .model import BeamModel, build_model
@@ -82,14 +82,9 @@ class Plant:
     # -- construction per sample --------------------------------------------------------------
     def _models(self, params: dict[str, np.ndarray]) -> BeamModel:
         """Model with one section per sample (the random section keys applied to the plant config)."""
-        keys = self.cfg.section_keys
-        n = len(next(iter(params.values())))
-        sections = []
-        for i in range(n):
-            c = self.cfg.plant
-            for k in keys:
-                c = plant_override(c, k, float(params[k][i]))
-            sections.append(section_properties(c))
+        # all samples' sections at once (section.box_section broadcasts over the batch; one config
+        # and one section per sample took 0.36 ms each, 23 of a 64-env reset's 58 ms)
+        sections = section_properties(self.cfg.plant, {k: params[k] for k in self.cfg.section_keys})
         p = self.cfg.plant
         rigid = p.hub.k_v == "rigid"
         return build_model(sections=sections, length=p.beam.length, hub_radius=p.beam.hub_radius,

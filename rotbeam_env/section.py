@@ -7,6 +7,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from .laminate import closed_section_wall
 from .materials import Ply, admissible_number, get_material
 
@@ -20,6 +22,7 @@ class SectionProperties:
     EA = J11E [N], EI = J22E [N m^2], EI4 = J33E [N m^4] (quartic terms only),
     GAs = J11G [N] (math.inf: Euler-Bernoulli limit), GI = J22G [N m^2] (quartic terms only),
     rhoA = J11rho [kg/m], rhoI = J22rho [kg m] (0 drops the rotary inertia).
+    Each a float, or an array (S,) for a batch of S sections (`box_section` of batched inputs).
     For a doubly symmetric section J12 = J23 = 0 and J13 = J22, so these are all there are.
     """
 
@@ -43,11 +46,15 @@ class SectionProperties:
         }
         for name, rule in rules.items():
             object.__setattr__(self, name, admissible_number(f"section.{name}", getattr(self, name), **rule))
+        shape = np.broadcast_shapes(*(np.shape(getattr(self, name)) for name in rules))
+        if shape:  # a batch: every constant (S,), also those that do not vary (rhoA of a random E1)
+            for name in rules:
+                object.__setattr__(self, name, np.broadcast_to(getattr(self, name), shape).copy())
 
     @property
     def euler_bernoulli(self) -> bool:
         """True when the shear stiffness is infinite (beta = 0 in Eq. 20)."""
-        return math.isinf(self.GAs)
+        return bool(np.all(np.isinf(self.GAs)))
 
 
 def box_shear_coefficient(width: float, height: float) -> float:
@@ -93,15 +100,22 @@ def box_section(
     through-thickness moments of the flanges take the condensed laminate moduli (Abar11,
     Dbar11, Fbar11), so the flange n^2 term is Dbar11, not E* e^3/12 (Eq. 3 holds only for
     homogeneous laminates).
+
+    Batched: numpy arrays (S,) for any of the numbers (width, height, wall, shear_coefficient, the
+    material's moduli) give the S sections at once, as one SectionProperties of arrays (S,), with
+    the same arithmetic as S calls (a vector env's per-sample sections: one call per reset).
     """
     b = admissible_number("section.width", width)
     h = admissible_number("section.height", height)
     e = admissible_number("section.wall", wall)
-    if not e < min(b, h):
-        raise ValueError(
-            f"section.wall = {wall} is not admissible: must be a finite number in (0, min(width, height)) "
-            f"= (0, {min(b, h)}) m"
-        )
+    inner = np.minimum(b, h)
+    if not np.all(e < inner):
+        rule = "is not admissible: must be a finite number in (0, min(width, height)) = (0, {}) m"
+        if np.ndim(e) == 0 and np.ndim(inner) == 0:
+            raise ValueError(f"section.wall = {wall} " + rule.format(min(b, h)))
+        ee, ii = np.broadcast_arrays(e, inner)
+        i = int(np.flatnonzero(~(ee < ii))[0])
+        raise ValueError(f"section.wall = {ee[i]} (sample {i}) " + rule.format(ii[i]))
     if shear_coefficient is None:
         kappa = box_shear_coefficient(b, h)
     else:

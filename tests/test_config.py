@@ -221,3 +221,25 @@ def test_get_unknown_key():
     for key in ["beam.width", "beam.type", "beam.length.x", "solver"]:
         with pytest.raises(ConfigError, match=key):
             Config().get(key)
+
+
+def test_section_properties_of_a_batch_equal_one_overridden_config_per_sample():
+    """The vector env's per-sample sections (config.section_properties with a batch) are those of
+    one config per sample with the values set (env_config.plant_override), bit for bit."""
+    import numpy as np
+
+    from rotbeam_env.config import section_properties
+    from rotbeam_env.env_config import load_env_config, plant_override
+
+    plant = load_env_config("slew_flexible").plant
+    rng = np.random.default_rng(8)
+    E1 = 144e9 * rng.uniform(0.9, 1.1, 5)
+    width = 0.01 * rng.uniform(0.9, 1.1, 5)
+    batch = section_properties(plant, {"section.material.E1": E1, "section.width": width})
+    for i in range(5):
+        one = section_properties(plant_override(plant_override(plant, "section.material.E1", float(E1[i])),
+                                                "section.width", float(width[i])))
+        assert [getattr(batch, k)[i] for k in ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")] == \
+               [getattr(one, k) for k in ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")]
+    with pytest.raises(ConfigError, match=r"section\.layup: not a numeric key of section\.type = 'box'"):
+        section_properties(plant, {"section.layup": np.zeros(2)})

@@ -313,3 +313,35 @@ def test_section_properties_reject_inadmissible_values():
             SectionProperties(**{**good, key: bad})
     with pytest.raises(ValueError, match=r"section\.EA = abc"):
         direct_section(EA="abc", EI=1.0, GAs=1.0, rhoA=1.0, rhoI=0.0)
+
+
+# --- batches (a vector env's per-sample sections) ----------------------------------------------
+
+
+def test_a_batch_of_sections_equals_one_section_per_sample_exactly():
+    """box_section broadcast over arrays gives bit for bit what one call per sample gives, for the
+    ply moduli and the geometry varied together (a cross-ply layup, so that every ply term counts)."""
+    rng = np.random.default_rng(3)
+    S = 7
+    E1 = AS4.E1 * rng.uniform(0.8, 1.2, S)
+    G12 = AS4.G12 * rng.uniform(0.8, 1.2, S)
+    b = B * rng.uniform(0.9, 1.1, S)
+    wall = E * rng.uniform(0.5, 1.5, S)
+    mat = {"E1": E1, "E2": AS4.E2, "G12": G12, "nu12": AS4.nu12, "rho": AS4.rho}
+    batch = box_section(width=b, height=H, wall=wall, layup=[0, 90, 90, 0], material=mat)
+    for i in range(S):
+        one = box_section(width=float(b[i]), height=H, wall=float(wall[i]), layup=[0, 90, 90, 0],
+                          material={**mat, "E1": float(E1[i]), "G12": float(G12[i])})
+        for f in dataclasses.fields(SectionProperties):
+            assert getattr(batch, f.name).shape == (S,)
+            assert getattr(batch, f.name)[i] == getattr(one, f.name), f.name
+
+
+def test_a_batch_names_the_first_inadmissible_sample():
+    mat = {"E1": np.array([AS4.E1, -1.0, 0.0]), "E2": AS4.E2, "G12": AS4.G12, "nu12": AS4.nu12, "rho": AS4.rho}
+    with pytest.raises(ValueError, match=r"section\.material: ply\.E1 = -1\.0 \(sample 1\) is not admissible"):
+        box_section(width=B, height=H, wall=E, layup=[0, 0], material=mat)
+    with pytest.raises(ValueError, match=r"section\.wall = 0\.02 \(sample 2\) is not admissible: .*\(0, 0\.01\) m"):
+        box(LAYUPS["0/0/0/0"], e=np.array([E, E, 0.02]))
+    with pytest.raises(ValueError, match=r"ply\.nu12 = 0\.3 \(sample 1\) is not admissible: .*sqrt\(E1/E2\)"):
+        Ply(E1=np.array([AS4.E1, 0.05 * AS4.E2]), E2=AS4.E2, G12=AS4.G12, nu12=0.3, rho=AS4.rho)
