@@ -55,6 +55,7 @@ class Core:
         self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
         self._noise = None  # NoiseBlocks, made with the noise columns (_scales' caller)
         self._noise_blocks = bool(noise_blocks)
+        self._laws = None  # randomize.laws of the config, resolved at the first draw
 
     # -- scales: order-one observations -----------------------------------------------------------
     def _scales(self) -> None:
@@ -104,8 +105,9 @@ class Core:
         if params is not None:
             p = randomize.check_params(self.cfg, self.k_auto, params, n)
         else:
-            draws = [randomize.draw(self.cfg, self.k_auto, 1, rngs[i]) for i in idx]
-            p = {k: np.concatenate([d[k] for d in draws]) for k in draws[0]}
+            if self._laws is None:
+                self._laws = randomize.laws(self.cfg, self.k_auto)
+            p = randomize.draw_each(self.cfg, self.k_auto, [rngs[i] for i in idx], self._laws)
         for k, v in p.items():
             self.params[k][idx] = v
         self.plant.reset(idx, p)

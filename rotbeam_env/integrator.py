@@ -131,14 +131,16 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
         return self._stiffening_of(self.model, self.system)
 
     def _stiffening_of(self, model: BeamModel, s: ModalSystem) -> np.ndarray:
-        """g (B, n): diag(Phi^T K_nl(q_1) Phi), q_1 = K^-1 f_A the centrifugal deflection per unit psi'^2.
+        """g (B, k): diag(Phi^T K_nl(q_1) Phi) of the k low modes, q_1 = K^-1 f_A the centrifugal
+        deflection per unit psi'^2.
 
         K_nl of the cubic energy is linear in q, so the geometric stiffness at hub speed Omega
         is Omega^2 K_nl(q_1) to first order."""
         if not model.nonlinear:
             return np.zeros_like(s.omega)
         q1 = _mv(s.Phi, s.fA / s.omega**2)
-        return np.einsum("bim,bij,bjm->bm", s.Phi, tangent(model, q1), s.Phi)
+        low = s.Phi[..., : self.k]  # only the re-linearised modes use it (a three-operand einsum over
+        return np.einsum("bim,bim->bm", low, tangent(model, q1) @ low)  # all n modes: 1.2 ms for 64)
 
     # -- the modal right-hand side ------------------------------------------------------
     def _hub(self, t, side: str, idx=None):

@@ -29,19 +29,42 @@ def means(cfg: EnvConfig, k_auto: float) -> dict[str, float]:
     return out
 
 
-def draw(cfg: EnvConfig, k_auto: float, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    """n episodes' parameters, each (n,): gamma (Eq. 33) or uniform (Eq. 34) about the means."""
-    out = {}
+def laws(cfg: EnvConfig, k_auto: float) -> list[tuple[str, str, float, float]]:
+    """Every parameter's law as (key, kind, a, b): ("fixed", m, m), ("gamma", shape, scale) or
+    ("uniform", lo, hi), in the order `draw` takes them from a generator."""
+    out = []
     for key, m in means(cfg, k_auto).items():
         d = cfg.dispersion(key)
         if d is None or d.delta == 0.0:
-            out[key] = np.full(n, m)
+            out.append((key, "fixed", m, m))
         elif d.law == "gamma":  # shape 1/delta^2, scale delta^2 mean: mean m, std delta m
-            out[key] = rng.gamma(1.0 / d.delta**2, d.delta**2 * m, size=n)
+            out.append((key, "gamma", 1.0 / d.delta**2, d.delta**2 * m))
         else:  # uniform on m (1 -+ sqrt(3) delta): mean m, std delta |m|
-            lo, hi = d.bounds(m)
-            out[key] = rng.uniform(lo, hi, size=n)
+            out.append((key, "uniform", *d.bounds(m)))
     return out
+
+
+def draw(cfg: EnvConfig, k_auto: float, n: int, rng: np.random.Generator,
+         plan: list[tuple[str, str, float, float]] | None = None) -> dict[str, np.ndarray]:
+    """n episodes' parameters, each (n,): gamma (Eq. 33) or uniform (Eq. 34) about the means.
+    plan: `laws(cfg, k_auto)`, when the caller keeps it."""
+    out = {}
+    for key, kind, a, b in laws(cfg, k_auto) if plan is None else plan:
+        if kind == "fixed":
+            out[key] = np.full(n, a)
+        elif kind == "gamma":
+            out[key] = rng.gamma(a, b, size=n)
+        else:
+            out[key] = rng.uniform(a, b, size=n)
+    return out
+
+
+def draw_each(cfg: EnvConfig, k_auto: float, rngs, plan=None) -> dict[str, np.ndarray]:
+    """One episode from each generator of `rngs`, each parameter (len(rngs),): the numbers of
+    `draw(cfg, k_auto, 1, rng)` for each rng in turn (the laws resolved once)."""
+    plan = laws(cfg, k_auto) if plan is None else plan
+    draws = [draw(cfg, k_auto, 1, rng, plan) for rng in rngs]
+    return {key: np.concatenate([d[key] for d in draws]) for key, *_ in plan}
 
 
 def check_params(cfg: EnvConfig, k_auto: float, given: Mapping, n: int = 1) -> dict[str, np.ndarray]:
