@@ -176,6 +176,24 @@ def _element_strains(e, nq, nq_avg, sec, q, idx, C, weights, st):
     return ebar, Le
 
 
+@_jit(inline=True)
+def _dot(a, b, n):
+    """sum_j a[j] b[j] over j < n with four partial sums: one running sum is a chain of dependent
+    additions that neither the CPU nor LLVM (no reassociation across it here) can overlap."""
+    s0 = s1 = s2 = s3 = 0.0
+    j = 0
+    while j + 3 < n:
+        s0 += a[j] * b[j]
+        s1 += a[j + 1] * b[j + 1]
+        s2 += a[j + 2] * b[j + 2]
+        s3 += a[j + 3] * b[j + 3]
+        j += 4
+    while j < n:
+        s0 += a[j] * b[j]
+        j += 1
+    return (s0 + s1) + (s2 + s3)
+
+
 # -- rho (integrator.Stepper.rho) for one sample -------------------------------------------------
 @_jit()
 def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg,
@@ -185,20 +203,15 @@ def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, id
     (membrane.py: the gradient gains EA (eps_bar - eps_p) d eps_p / d s)."""
     n = eta.shape[0]
     rot = w != 0.0 or acc != 0.0
-    for i in range(n):
-        x = 0.0
-        if rot:
-            x = w * w * (fA[bi, i] + eta[i]) - acc * fT[bi, i]
-            y = 0.0
-            for j in range(n):
-                y += Ghat[bi, i, j] * (0.5 * acc * eta[j] + w * deta[j])
-            x += y
-        r[i] = x
+    if rot:
+        for j in range(n):  # Ghat's argument, once (f is free until the point loop; nf >= n)
+            f[j] = 0.5 * acc * eta[j] + w * deta[j]
+        for i in range(n):
+            r[i] = w * w * (fA[bi, i] + eta[i]) - acc * fT[bi, i] + _dot(Ghat[bi, i], f, n)
+    else:
+        r[:] = 0.0
     for i in range(q.shape[0]):
-        y = 0.0
-        for j in range(n):
-            y += Phi[bi, i, j] * eta[j]
-        q[i] = y
+        q[i] = _dot(Phi[bi, i], eta, n)
     if nonlinear:
         EA, EI, EI4, GA, GI = consts[sec, 0], consts[sec, 1], consts[sec, 2], consts[sec, 3], consts[sec, 4]
         f[:] = 0.0
