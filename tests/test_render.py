@@ -189,3 +189,48 @@ def test_env_human_mode_is_harmless_headless():
     env.step(np.array([0.5], np.float32))
     assert env.render() is None
     env.close()
+
+
+def test_env_human_mode_shows_each_step_in_one_window(monkeypatch):
+    """With a window backend, render_mode='human' opens one window, shows in it after reset and
+    after each step exactly the frame rgb_array gives, makes a new one if the user closed it, and
+    closes it with the env (a recording backend stands in for a screen: tests/window_backend.py)."""
+    import matplotlib.pyplot as plt
+
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).parent))
+    import window_backend
+
+    old = plt.get_backend()
+    plt.switch_backend("module://window_backend")
+    try:
+        window_backend.events.clear()
+        human = gym.make(ENV_ID, render_mode="human")
+        rgb = gym.make(ENV_ID, render_mode="rgb_array")
+        human.reset(seed=4)
+        rgb.reset(seed=4)
+
+        def window():
+            fig = human.unwrapped._renderer._window[0]
+            assert plt.fignum_exists(fig.number)
+            return fig, fig.axes[0].images[0].get_array()
+
+        fig0, shown = window()
+        np.testing.assert_array_equal(shown, rgb.render())
+        for a in (0.8, -0.3, 1.0):
+            human.step(np.array([a], np.float32))
+            rgb.step(np.array([a], np.float32))
+            fig, shown = window()
+            assert fig is fig0  # updated in place, not a window per step
+            np.testing.assert_array_equal(shown, rgb.render())
+        assert window_backend.events.count("show") == 1 and window_backend.events.count("flush") == 4
+        plt.close(fig0)  # the user closes the window: the next step opens another
+        human.step(np.array([0.0], np.float32))
+        fig1, _ = window()
+        assert fig1 is not fig0 and window_backend.events.count("show") == 2
+        human.close()
+        assert not plt.fignum_exists(fig1.number)
+        rgb.close()
+    finally:
+        plt.switch_backend(old)
