@@ -189,8 +189,8 @@ class Core:
 
     # -- outputs ---------------------------------------------------------------------------------------
     def observe(self, rngs, idx=None) -> np.ndarray:
-        """Observations (B, obs_size) (or of the episodes idx), float32, scaled to order one, with the
-        configured sensor noise drawn from each episode's generator."""
+        """Observations (B, obs_size) (or of the episodes idx: sorted, distinct), float32, scaled to
+        order one, with the configured sensor noise drawn from each episode's generator."""
         idx = np.arange(self.B) if idx is None else np.asarray(idx, int)
         sig = self.signals  # finite (step)
         obs = np.empty((self.B, self.obs_size))
@@ -209,7 +209,10 @@ class Core:
                 noise = self._noise.draw(rngs, idx)
             else:
                 noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
-            obs[idx[:, None], self._noise_cols] += self._noise_std * noise
+            if idx.size == self.B:  # (every episode, in order: a slice, not a fancy-index scatter)
+                obs[:, self._noise_cols] += self._noise_std * noise
+            else:
+                obs[idx[:, None], self._noise_cols] += self._noise_std * noise
         if self.cfg.observation == "full":
             st = self.plant.stepper
             k = self.mode_tip.size

@@ -103,7 +103,10 @@ class RotbeamVectorEnv(VectorEnv):
         obs = np.zeros((self.num_envs,) + self.single_observation_space.shape, np.float32)
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             go = np.flatnonzero(~pending)
-            obs[go] = self.core.observe(self._rngs, go)
+            if go.size == self.num_envs:
+                obs = self.core.observe(self._rngs, go)
+            else:
+                obs[go] = self.core.observe(self._rngs, go)
             if pending.any():
                 i = np.flatnonzero(pending)
                 self.core.reset(i, self._rngs)
