@@ -73,15 +73,16 @@ class Ply:
             object.__setattr__(self, name, admissible_number(f"ply.{name}", getattr(self, name)))
         # Positive-definite plane-stress compliance needs nu12 * nu21 = nu12^2 E2/E1 < 1.
         bound = np.sqrt(self.E1 / self.E2)
-        bad = np.flatnonzero(~np.atleast_1d(self.nu12 < bound))
-        if bad.size:  # (fields may be arrays: a batch of plies, one per sample)
-            i = int(bad[0])
-            nu, b = np.broadcast_to(self.nu12, np.shape(bound)), np.atleast_1d(bound)
-            at = f" (sample {i})" if np.ndim(bound) else ""
-            raise ValueError(
-                f"ply.nu12 = {np.atleast_1d(nu)[i]}{at} is not admissible: must satisfy 0 < nu12 < sqrt(E1/E2) = "
-                f"{b[i]:.6g}"
-            )
+        ok = self.nu12 < bound
+        if not np.all(ok):
+            if np.ndim(ok) == 0:
+                raise ValueError(f"ply.nu12 = {self.nu12} is not admissible: must satisfy 0 < nu12 < sqrt(E1/E2) = "
+                                 f"{float(bound):.6g}")
+            # fields may be arrays (a batch of plies, one per sample): name the first bad one
+            nu, b = (np.ravel(x) for x in np.broadcast_arrays(self.nu12, bound))
+            i = int(np.flatnonzero(~np.ravel(ok))[0])
+            raise ValueError(f"ply.nu12 = {nu[i]} (sample {i}) is not admissible: must satisfy 0 < nu12 < "
+                             f"sqrt(E1/E2) = {b[i]:.6g}")
 
     @property
     def nu21(self) -> float:

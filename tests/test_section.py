@@ -345,3 +345,5 @@ def test_a_batch_names_the_first_inadmissible_sample():
         box(LAYUPS["0/0/0/0"], e=np.array([E, E, 0.02]))
     with pytest.raises(ValueError, match=r"ply\.nu12 = 0\.3 \(sample 1\) is not admissible: .*sqrt\(E1/E2\)"):
         Ply(E1=np.array([AS4.E1, 0.05 * AS4.E2]), E2=AS4.E2, G12=AS4.G12, nu12=0.3, rho=AS4.rho)
+    with pytest.raises(ValueError, match=r"ply\.nu12 = 5\.0 \(sample 1\) is not admissible: .*= 3\.86"):
+        Ply(E1=AS4.E1, E2=AS4.E2, G12=AS4.G12, nu12=np.array([0.3, 5.0]), rho=AS4.rho)
