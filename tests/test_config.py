@@ -243,3 +243,17 @@ def test_section_properties_of_a_batch_equal_one_overridden_config_per_sample():
                [getattr(one, k) for k in ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")]
     with pytest.raises(ConfigError, match=r"section\.layup: not a numeric key of section\.type = 'box'"):
         section_properties(plant, {"section.layup": np.zeros(2)})
+
+
+def test_section_properties_of_a_batch_of_direct_sections():
+    """A direct section (the Kane beam) with a per-sample EA: the same constants as one config per
+    sample, the others repeated."""
+    import numpy as np
+
+    kane = load_config(str(CONFIGS / "kane.yaml"))
+    EA = kane.section.EA * np.array([0.9, 1.0, 1.1])
+    batch = section_properties(kane, {"section.EA": EA})
+    for i in range(3):
+        one = section_properties(apply_overrides(kane, [f"section.EA={float(EA[i])!r}"]))
+        assert [getattr(batch, k)[i] for k in ("EA", "EI", "GAs", "rhoA", "rhoI")] == \
+               [getattr(one, k) for k in ("EA", "EI", "GAs", "rhoA", "rhoI")]
