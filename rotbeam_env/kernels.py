@@ -308,9 +308,9 @@ def step(*args):
     of at least PARALLEL_MIN_BATCH called from the main thread, as one range of samples per core
     (the ranges share the arrays, nothing is sliced; each sample writes only its own rows).
 
-    The ranges run on numba's OpenMP threading layer where it loads: its worker spins for a few
-    ms after a step (GNU OpenMP's default, GOMP_SPINCOUNT), so the next step, after the env's
-    numpy work in between, finds it awake. Elsewhere (no OpenMP runtime; a child forked from a
+    The ranges run on numba's OpenMP threading layer where it loads: its worker spins for about
+    7 ms after a step (GNU OpenMP's default, GOMP_SPINCOUNT; OMP_WAIT_POLICY=PASSIVE stops it), so
+    the next step, after the env's numpy work in between, finds it awake. Elsewhere (no OpenMP runtime; a child forked from a
     process that used it) the main thread steps the first range and helper threads the others; a
     helper thread blocked on a lock wakes through the OS, 0.1-0.7 ms late on this VM, twice a step
     (its start and the main thread's wait for it). Measured on 64 slender arms with 0.7 ms of
