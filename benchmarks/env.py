@@ -10,10 +10,12 @@ For each id (or --env ID):
       compiled step (rotbeam_env.kernels) buys.
 "(b) kernel" is the share of (b)'s wall time spent in the compiled step (rotbeam_env.kernels.step,
 timed in one more run); the rest is the env's numpy side and the resets.
+--sharing: (b) again with the batch shared out by helper threads instead of OpenMP
+(kernels.SHARING = "pool"), alternately, and the ratio (the OpenMP sharing's gain).
 Episodes that end are reset inside the timed loop (as in training). Real-time factor = simulated
 seconds (config.control.dt per step) / wall seconds. Medians of --repeats. Targets (issue): on
 SlewFlexible-v0 one env >= 50x real time, 64 batched envs >= 1000x real time aggregate. Run:
-    python benchmarks/env.py [--steps 400] [--repeats 3] [--env ID] [--quick]
+    python benchmarks/env.py [--steps 400] [--repeats 3] [--env ID] [--quick] [--sharing]
 """
 from __future__ import annotations
 
@@ -136,6 +138,8 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--env", choices=list(ENVS), default=None, help="one id only (default: every registered id)")
     ap.add_argument("--quick", action="store_true", help="--steps 60 --repeats 2")
+    ap.add_argument("--sharing", action="store_true",
+                    help="also (b) with helper threads instead of OpenMP, alternately: the ratio")
     args = ap.parse_args()
     if args.quick:
         args.steps, args.repeats = 60, 2
@@ -158,6 +162,17 @@ def main():
         rows.append((env_id, rta, rtb))
         print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {share:10.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
               f"{rtd:7.1f} {sa / sd:8.1f}", flush=True)
+    if args.sharing:
+        print(f"\n(b) by how the batch is shared out, alternately, {args.repeats} runs each (aggregate real-time factors):")
+        for env_id in ids:
+            got = {"auto": [], "pool": []}
+            for _ in range(args.repeats):
+                for mode in got:
+                    kernels.SHARING = mode
+                    got[mode].append(bench_batched(env_id, args.steps, 1, np.random.default_rng(0))[1])
+            kernels.SHARING = "auto"
+            a, p = statistics.median(got["auto"]), statistics.median(got["pool"])
+            print(f"{env_id:30s} OpenMP {a:7.0f}x  helper threads {p:7.0f}x  ratio {a / p:5.2f}", flush=True)
     print()
     for env_id, rta, rtb in rows:
         if env_id in TARGETS:

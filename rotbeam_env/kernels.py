@@ -15,6 +15,7 @@ the non-zero dofs of a point's strain row (6 for an interior element), S section
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import threading
@@ -293,11 +294,28 @@ if AVAILABLE:
     _ranges = numba.njit(cache=True, nogil=True, parallel=True)(_ranges)
 
 
+@contextlib.contextmanager
+def _passive_wait():
+    """OMP_WAIT_POLICY=PASSIVE while the OpenMP runtime loads, unless the user has set a wait
+    policy or a spin count: its idle worker then sleeps at once instead of spinning for about 7 ms
+    (GNU's default). On this VM a spinning worker drew CPU steal from the host and made sustained
+    batched stepping slower than the helper threads on busy minutes (`step`). The variable is
+    removed again afterwards: runtimes loaded later, and child processes, do not see it."""
+    if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
+        yield
+        return
+    os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    try:
+        yield
+    finally:
+        os.environ.pop("OMP_WAIT_POLICY", None)
+
+
 def _omp_usable() -> bool:
     """Whether this process may step a batch by `_ranges`: numba's OpenMP layer is the one that
-    loads (its workers spin a few ms before sleeping, so a step after a short pause reaches them at
-    once; the default work queue wakes them through the OS, as helper threads do), and this process
-    is not a fork of one that launched it (GNU OpenMP does not survive a fork)."""
+    loads (its native threads wait on a futex, with no GIL to hand over; numba's work queue is
+    not safe from several threads), and this process is not a fork of one that launched it (GNU
+    OpenMP does not survive a fork)."""
     if _omp is None:
         return True  # not yet launched here: the first launch tells (`step`)
     return _omp[0] == os.getpid() and _omp[1]
@@ -308,24 +326,29 @@ def step(*args):
     of at least PARALLEL_MIN_BATCH called from the main thread, as one range of samples per core
     (the ranges share the arrays, nothing is sliced; each sample writes only its own rows).
 
-    The ranges run on numba's OpenMP threading layer where it loads: its worker spins for about
-    7 ms after a step (GNU OpenMP's default, GOMP_SPINCOUNT; OMP_WAIT_POLICY=PASSIVE stops it), so
-    the next step, after the env's numpy work in between, finds it awake. Elsewhere (no OpenMP runtime; a child forked from a
-    process that used it) the main thread steps the first range and helper threads the others; a
-    helper thread blocked on a lock wakes through the OS, 0.1-0.7 ms late on this VM, twice a step
-    (its start and the main thread's wait for it). Measured on 64 slender arms with 0.7 ms of
-    other work between steps: serial 2.92 ms, helper threads 3.15 ms, OpenMP 2.04 ms (medians).
-    A caller that runs its own threads (simulate's chunks, a threaded dask worker) is left alone:
-    its calls are serial. ROTBEAM_SHARING=pool|serial in the environment chooses a way (tests)."""
+    The ranges run on numba's OpenMP threading layer where it loads, its idle worker waiting
+    passively (`_passive_wait`). Elsewhere (no OpenMP runtime; a child forked from a process that
+    used it) the main thread steps the first range and helper threads the others; a helper thread
+    needs the GIL at both ends of a step, and on this VM it woke 0.1-0.7 ms late each time.
+    Measured, 64 slender arms (SlewFlexible), alternate runs: on quiet minutes, with 0.7 ms of
+    other work between steps, serial 2.92 ms, helper threads 3.15 ms, OpenMP spinning 2.04 ms; in
+    sustained env runs on busy minutes, OpenMP spinning 190-308x real time (the host took the
+    spun time back as CPU steal), helper threads 213-385x, OpenMP passive 214-437x. A caller that
+    runs its own threads (simulate's chunks, a threaded dask worker) is left alone: its calls are
+    serial. ROTBEAM_SHARING=pool|serial in the environment chooses a way (tests); GOMP_SPINCOUNT
+    or OMP_WAIT_POLICY, if set, are left to GNU OpenMP."""
     global _pool, _omp
     B = args[9].shape[0]
     if (B < PARALLEL_MIN_BATCH or _WORKERS < 2 or SHARING == "serial"
             or threading.current_thread() is not threading.main_thread()):
         return step_serial(*args, 0, B)
     if SHARING != "pool" and _omp_usable():
-        _ranges(args, _WORKERS)
-        if _omp is None:
+        if _omp is None:  # the first launch loads the OpenMP runtime, which reads its settings then
+            with _passive_wait():
+                _ranges(args, _WORKERS)
             _omp = (os.getpid(), numba.threading_layer() == "omp")
+        else:
+            _ranges(args, _WORKERS)
         return
     if _pool is None or _pool[0] != os.getpid():  # (a forked child inherits no worker threads)
         _pool = (os.getpid(), ThreadPoolExecutor(_WORKERS - 1, thread_name_prefix="rotbeam-kernel"))

@@ -250,6 +250,25 @@ def test_shared_out_batch_equals_serial_bit_for_bit(monkeypatch, sharing):
     np.testing.assert_array_equal(o_new, o_ref)
 
 
+def test_openmp_loads_with_a_passive_wait_unless_the_user_chose(monkeypatch):
+    """The OpenMP runtime reads its wait policy when it loads: PASSIVE then (no spinning worker),
+    removed afterwards; a policy or spin count the user set is left alone."""
+    import os
+
+    for name in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT"):
+        monkeypatch.delenv(name, raising=False)
+    with kernels._passive_wait():
+        assert os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
+    assert "OMP_WAIT_POLICY" not in os.environ
+    monkeypatch.setenv("GOMP_SPINCOUNT", "300000")
+    with kernels._passive_wait():
+        assert "OMP_WAIT_POLICY" not in os.environ
+    monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
+    with kernels._passive_wait():
+        assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
+    assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
+
+
 @pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
 def test_sharded_batch_works_in_a_forked_child():
     """A child forked after its parent has shared out a batch (by OpenMP, which does not survive a
