@@ -388,18 +388,19 @@ def section_properties(cfg: Config | SectionConfig, batch: Mapping[str, np.ndarr
 
     part = cfg.section if isinstance(cfg, Config) else cfg
     values = {k: _plain(getattr(part, k)) for k in _keys(type(part))}
+    ply_values = {}  # the batch's ply moduli, set on the configured material at once below
     for key, v in (batch or {}).items():
         name = key.removeprefix("section.")
         v = np.asarray(v, dtype=float)
         if name.startswith("material.") and "material" in values:
-            ply = get_material(values["material"], key="section.material")
-            mat = {f.name: getattr(ply, f.name) for f in dataclasses.fields(ply)}
-            mat[name.split(".", 1)[1]] = v
-            values["material"] = mat
+            ply_values[name.split(".", 1)[1]] = v
         elif name in values and name not in ("type", "layup", "material"):
             values[name] = v
         else:
             raise ConfigError(f"{key}: not a numeric key of section.type = {part.type!r}")
+    if ply_values:
+        ply = get_material(values["material"], key="section.material")
+        values["material"] = {f.name: getattr(ply, f.name) for f in dataclasses.fields(ply)} | ply_values
     if isinstance(part, DirectSection):
         return sec.direct_section(**values)
     if isinstance(values["shear_coefficient"], str):  # "energy"

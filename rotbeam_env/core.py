@@ -38,6 +38,7 @@ class Core:
 
         self.k_auto = model_from_config(cfg.plant).k_auto
         self.mean = randomize.means(cfg, self.k_auto)
+        self._laws = randomize.laws(cfg, self.k_auto)  # what every reset draws from
         self.params = {k: np.full(self.B, v) for k, v in self.mean.items()}
         self.plant = Plant(cfg, self.B, self.params)
         self._scales()
@@ -55,7 +56,6 @@ class Core:
         self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
         self._noise = None  # NoiseBlocks, made with the noise columns (_scales' caller)
         self._noise_blocks = bool(noise_blocks)
-        self._laws = None  # randomize.laws of the config, resolved at the first draw
 
     # -- scales: order-one observations -----------------------------------------------------------
     def _scales(self) -> None:
@@ -105,8 +105,6 @@ class Core:
         if params is not None:
             p = randomize.check_params(self.cfg, self.k_auto, params, n)
         else:
-            if self._laws is None:
-                self._laws = randomize.laws(self.cfg, self.k_auto)
             p = randomize.draw_each(self.cfg, self.k_auto, [rngs[i] for i in idx], self._laws)
         for k, v in p.items():
             self.params[k][idx] = v

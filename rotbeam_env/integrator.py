@@ -109,7 +109,7 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
         # centrifugal pre-stress), so that the frequency shift that accumulates phase over
         # many periods is integrated exactly and only a small remainder is interpolated.
         self.k = int(max(1, min(n, np.sum(np.median(self.system.omega, 0) * self.h < 4.0 * np.pi))))
-        self._g1 = self._stiffening()[:, : self.k] - 1.0
+        self._g1 = self._stiffening() - 1.0
         self._shift = np.zeros((B, self.k))
         self._t_end = self._w_end = self._a_end = None  # psi' (psi'') at the end of the last step
         self._low_dense = None
@@ -137,7 +137,7 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
         K_nl of the cubic energy is linear in q, so the geometric stiffness at hub speed Omega
         is Omega^2 K_nl(q_1) to first order."""
         if not model.nonlinear:
-            return np.zeros_like(s.omega)
+            return np.zeros((s.omega.shape[0], self.k))
         q1 = _mv(s.Phi, s.fA / s.omega**2)
         low = s.Phi[..., : self.k]  # only the re-linearised modes use it (a three-operand einsum over
         return np.einsum("bim,bim->bm", low, tangent(model, q1) @ low)  # all n modes: 1.2 ms for 64)

@@ -28,7 +28,7 @@ class SampleReset:
             for name in ("EA", "EI", "EI4", "GA", "GI"):
                 getattr(k, name)[idx] = getattr(k_new, name)
         self._P[idx] = self._modal_probes(system.Phi, idx)
-        full = self._stiffening_of(self.model.take(idx), system)[:, : self.k] - 1.0
+        full = self._stiffening_of(self.model.take(idx), system) - 1.0
         self._g1[idx] = full
         for a in (self.eta, self.deta, self._shift, self._q_end):
             a[idx] = 0.0

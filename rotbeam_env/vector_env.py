@@ -100,12 +100,12 @@ class RotbeamVectorEnv(VectorEnv):
         self.steps += 1
         truncated = (self.steps >= self.max_episode_steps) & ~terminated
         info = self._info()
-        obs = np.zeros((self.num_envs,) + self.single_observation_space.shape, np.float32)
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             go = np.flatnonzero(~pending)
             if go.size == self.num_envs:
                 obs = self.core.observe(self._rngs, go)
             else:
+                obs = np.zeros((self.num_envs,) + self.single_observation_space.shape, np.float32)
                 obs[go] = self.core.observe(self._rngs, go)
             if pending.any():
                 i = np.flatnonzero(pending)
@@ -119,7 +119,7 @@ class RotbeamVectorEnv(VectorEnv):
                     info[k][i] = fresh[k][i]
             self._needs_reset = terminated | truncated
         else:
-            obs[:] = self.core.observe(self._rngs)
+            obs = self.core.observe(self._rngs)
             done = terminated | truncated
             if done.any():
                 i = np.flatnonzero(done)
