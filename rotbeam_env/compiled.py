@@ -31,7 +31,7 @@ class CompiledStep:
         use = self.kernel == "numba" or (self.kernel == "auto" and kernels.enabled())
         global _NOTICE_GIVEN
         if use and not _NOTICE_GIVEN and sys.stderr.isatty() and not kernels.cached():
-            print("rotbeam_env: compiling the integrator's kernels (first run on this machine: about 30 s; "
+            print("rotbeam_env: compiling the integrator's kernels (first run on this machine: about a minute; "
                   "cached afterwards)", file=sys.stderr, flush=True)
             _NOTICE_GIVEN = True
         return use

@@ -34,7 +34,7 @@ PARALLEL_MIN_BATCH = 8
 
 
 def cached() -> bool:
-    """Whether machine code of the step is on disk (False: the first call compiles, about 30 s)."""
+    """Whether machine code of the step is on disk (False: the first call compiles, about 45 s)."""
     try:  # numba's on-disk cache index of the serial step (an internal path; unknown means cached)
         return bool(step_serial.signatures) or os.path.exists(step_serial._cache._cache_file._index_path)
     except AttributeError:
