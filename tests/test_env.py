@@ -240,3 +240,35 @@ def test_env_config_round_trip():
     from rotbeam_env.env_config import EnvConfig
 
     assert EnvConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_flexible_arm_solve_tolerance_is_small_against_its_step_error():
+    """SlewFlexible-v0 solves each step to rtol 1e-4, not 1e-6 (README "Environments"): that must
+    stay far inside the 20 ms step's own truncation error. Eight quiet episodes of random actions
+    at 0.3 of the range: the preset against a solve to 1e-7 on the same step (the solve's error)
+    and against 5 ms substeps (the step's error)."""
+    import dataclasses
+
+    from rotbeam_env.vector_env import RotbeamVectorEnv
+
+    base = load_env_config("slew_flexible", QUIET)
+    assert base.plant.integrator.rtol == 1e-4
+
+    def tips(dt, rtol):
+        p = base.plant
+        cfg = dataclasses.replace(base, plant=dataclasses.replace(p, integrator=dataclasses.replace(
+            p.integrator, dt=dt, rtol=rtol)))
+        envs = RotbeamVectorEnv(8, config=cfg)
+        envs.reset(seed=40)
+        out = []
+        for a in 0.3 * np.random.default_rng(41).uniform(-1.0, 1.0, (120, 8, 1)):
+            out.append(envs.step(a.astype(np.float32))[4]["tip_v"].copy())
+        assert envs.core.plant.stepper.stats.retries == 0
+        return np.array(out)
+
+    preset, tight, fine = tips(0.02, 1e-4), tips(0.02, 1e-7), tips(0.005, 1e-7)
+    peak = np.abs(fine).max(0)
+    solve = (np.abs(preset - tight).max(0) / peak).max()
+    step = (np.abs(tight - fine).max(0) / peak).max()
+    assert step > 1e-3  # the comparison means something: the 20 ms step is visibly inexact
+    assert solve < 0.02 * step, (solve, step)

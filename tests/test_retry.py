@@ -10,15 +10,16 @@ from rotbeam_env.env_config import ENV_CONFIG_DIR, load_env_config
 from rotbeam_env.vector_env import RotbeamVectorEnv
 
 
-def aggressive_episodes(monkeypatch, kernel: str, dt: float | None = None):
+def aggressive_episodes(monkeypatch, kernel: str, dt: float | None = None, rtol: float | None = None):
     """Four SlewFlexible-v0 episodes under a stiff PD law, which drives the tip to about 3 % of L
     (outside the model's range): on the 20 ms step Newton fails there on episode 0 unless retried.
     Returns the tip histories (steps, 4), the failure flags and the retried sample-steps."""
     monkeypatch.setenv("ROTBEAM_KERNEL", kernel)
     over = {"settle": 0.5}
-    if dt is not None:  # (a plant override goes through the preset's `set` list)
+    extra = ([f"integrator.dt={dt}"] if dt is not None else []) + ([f"integrator.rtol={rtol}"] if rtol else [])
+    if extra:  # (a plant override goes through the preset's `set` list)
         sets = yaml.safe_load((ENV_CONFIG_DIR / "slew_flexible.yaml").read_text())["plant"]["set"]
-        over["plant"] = {"set": sets + [f"integrator.dt={dt}"]}
+        over["plant"] = {"set": sets + extra}
     envs = RotbeamVectorEnv(4, config=load_env_config("slew_flexible", over))
     obs, _ = envs.reset(seed=[11, 12, 13, 14])
     tips, failed = [], np.zeros(4, bool)
@@ -42,8 +43,9 @@ def test_failed_solves_are_retried_and_agree_with_a_finer_step(monkeypatch):
 
 @pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
 def test_retry_is_the_same_on_both_paths(monkeypatch):
-    tip_np, _, r_np = aggressive_episodes(monkeypatch, "numpy")
-    tip_nb, _, r_nb = aggressive_episodes(monkeypatch, "numba")
+    # a tight solve (the preset's rtol is 1e-4), so that the bound below can catch a small kernel error
+    tip_np, _, r_np = aggressive_episodes(monkeypatch, "numpy", rtol=1e-6)
+    tip_nb, _, r_nb = aggressive_episodes(monkeypatch, "numba", rtol=1e-6)
     assert r_nb == r_np > 0
     # At 3 % of L the chord iterations converge linearly to the solve's tolerance (rtol = 1e-6), so
     # where rounding tips one path's convergence test an iteration earlier the two differ by about
