@@ -145,33 +145,37 @@ class Core:
             self.impulse_t[i] = np.inf
         before = self.plant.failed.copy()
         rec = self.plant.advance(cfg.control.max_accel * action)  # (m, B, 3)
-        t_rec = self.t[None, :] + self._rec_offsets[: rec.shape[0]]
+        newly = self._interval_end(rec, before)
         self.t = self.t + dt
         self.last_action = action.copy()
-        failed = self.plant.failed & ~before
-        end = rec[-1]
-        bad = failed | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > self._max_v)
-        newly = bad & ~self.diverged
-        self.diverged |= bad
-        # finite by construction: a non-finite end state means divergence, which keeps the last signals
-        self.signals = np.where(self.diverged[:, None], self.signals, end)
-        self._accumulate(rec, t_rec)
         r = rewards.reward(
             cfg.reward, dt / self.T_s, tip_v=self.signals[:, 0] / self.v_s,
             angle_error=(self.target - self.plant.psi) / self.psi_s, rate_=self.plant.omega / self.rate_s,
             action=action, after=self.t > self.T0 + 1e-9, diverged=newly,
             last=self.t >= self._t_last,
         )
-        return r, newly.copy()
+        return r, newly
 
-    def _accumulate(self, rec: np.ndarray, t_rec: np.ndarray) -> None:
-        """Running metrics from the recorded instants of the interval (m, B) (compiled where the
-        integrator's kernels are: `kernels.accumulate`, the same arithmetic per instant)."""
+    def _interval_end(self, rec: np.ndarray, failed_before: np.ndarray) -> np.ndarray:
+        """The bookkeeping of an interval that started at self.t, from its recorded instants rec
+        (m, B, 3): divergence (a failed solve, a non-finite record, a tip beyond limits.max_deflection),
+        the signals at its end (kept at their last values once diverged: finite by construction),
+        and the running metrics. Returns the episodes that diverged in it, (B,). Compiled where the
+        integrator's kernels are (`kernels.interval_end`, the same arithmetic per episode)."""
         m = self.m
-        if self.plant.stepper._compiled:  # the metrics follow the integrator's path
-            kernels.accumulate(rec, t_rec, self.T0, float(self.cfg.settle), m["peak_tip"], m["peak_strain"],
-                               m["res_sq"], m["res_time"], m["res_peak"], m["max_abs"])
-            return
+        if self.plant.stepper._compiled:  # the bookkeeping follows the integrator's path
+            newly = np.empty(self.B, bool)
+            kernels.interval_end(rec, self.t, self._rec_offsets[: rec.shape[0], 0], self.T0, float(self.cfg.settle),
+                                 self._max_v, self.plant.failed, failed_before, self.diverged, self.signals,
+                                 m["peak_tip"], m["peak_strain"], m["res_sq"], m["res_time"], m["res_peak"],
+                                 m["max_abs"], newly)
+            return newly
+        end = rec[-1]
+        bad = (self.plant.failed & ~failed_before) | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > self._max_v)
+        newly = bad & ~self.diverged
+        self.diverged |= bad
+        self.signals = np.where(self.diverged[:, None], self.signals, end)
+        t_rec = self.t[None, :] + self._rec_offsets[: rec.shape[0]]
         av = np.abs(_finite(rec[..., 0]))
         ae = np.abs(_finite(rec[..., 2]))
         T0 = self.T0[None, :] + 1e-9
@@ -184,6 +188,7 @@ class Core:
         m["res_time"] += settling.sum(0)
         m["res_peak"] = np.maximum(m["res_peak"], sv.max(0))
         m["max_abs"] = np.maximum(m["max_abs"], av.max(0))
+        return newly
 
     # -- outputs ---------------------------------------------------------------------------------------
     def observe(self, rngs, idx=None) -> np.ndarray:

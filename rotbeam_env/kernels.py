@@ -424,21 +424,30 @@ def dense_uniform(W, Wk, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, ve
     return out
 
 
-# -- the environment's running metrics (core.Core._accumulate) --------------------------------------
+# -- the environment's bookkeeping of an interval (core.Core._interval_end) -------------------------
 @_jit()
-def accumulate(rec, t_rec, T0, settle, peak_tip, peak_strain, res_sq, res_time, res_peak, max_abs):
-    """Fold the recorded instants of one interval, rec (m, B, 3) at times t_rec (m, B), into the
-    running metrics (B,) in place: peaks during the manoeuvre (t <= T0), the residual's sum of
-    squares, count and peak over the settling window (T0, T0 + settle], the largest |tip_v|.
-    Non-finite records (a failed sample) count as 0."""
+def interval_end(rec, t0, offsets, T0, settle, max_v, failed, failed_before, diverged, signals, peak_tip, peak_strain,
+                 res_sq, res_time, res_peak, max_abs, newly):
+    """core.Core._interval_end per episode, in place: rec (m, B, 3) the interval's recorded
+    instants at t0 (B,) + offsets (m,); divergence flags, the end signals (B, 3) and the running
+    metrics (B,): peaks during the manoeuvre (t <= T0), the residual's sum of squares, count and
+    peak over the settling window (T0, T0 + settle], the largest |tip_v|. Non-finite records (a
+    failed sample) count as 0. newly (B,): the episodes that diverged in this interval."""
     m, B = rec.shape[0], rec.shape[1]
     for b in range(B):
+        e0, e1, e2 = rec[m - 1, b, 0], rec[m - 1, b, 1], rec[m - 1, b, 2]
+        finite = math.isfinite(e0) and math.isfinite(e1) and math.isfinite(e2)
+        bad = (failed[b] and not failed_before[b]) or not finite or abs(e0) > max_v
+        newly[b] = bad and not diverged[b]
+        diverged[b] = diverged[b] or bad
+        if not diverged[b]:
+            signals[b, 0], signals[b, 1], signals[b, 2] = e0, e1, e2
         T = T0[b] + 1e-9
         for k in range(m):
             v, e = rec[k, b, 0], rec[k, b, 2]
             av = abs(v) if math.isfinite(v) else 0.0
             ae = abs(e) if math.isfinite(e) else 0.0
-            t = t_rec[k, b]
+            t = t0[b] + offsets[k]
             if t <= T:
                 peak_tip[b] = max(peak_tip[b], av)
                 peak_strain[b] = max(peak_strain[b], ae)
@@ -447,4 +456,3 @@ def accumulate(rec, t_rec, T0, settle, peak_tip, peak_strain, res_sq, res_time, 
                 res_time[b] += 1.0
                 res_peak[b] = max(res_peak[b], av)
             max_abs[b] = max(max_abs[b], av)
-

@@ -294,7 +294,7 @@ def test_sharded_batch_works_in_a_forked_child():
 
 def test_episode_metrics_equal_numpy(monkeypatch):
     """A whole SlewFlexible episode (impulse, settling window) on both paths: the running metrics
-    (kernels.accumulate against Core's numpy fold) and the rewards agree."""
+    (kernels.interval_end against Core's numpy bookkeeping) and the rewards agree."""
     def run():
         env = gym.make("rotbeam_env/SlewFlexible-v0")
         env.reset(seed=5, options={"params": {"task.T0": 1.4}})
