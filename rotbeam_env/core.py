@@ -55,6 +55,8 @@ class Core:
         # running metric accumulators, (B,) each
         self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
         self._noise = None  # NoiseBlocks, made with the noise columns (_scales' caller)
+        self._no_noise = np.zeros((0, 0))  # (kernels.observe's stand-ins for no noise, no modal entries)
+        self._no_modes = np.zeros((self.B, 0))
         self._noise_blocks = bool(noise_blocks)
 
     # -- scales: order-one observations -----------------------------------------------------------
@@ -195,14 +197,7 @@ class Core:
         """Observations (B, obs_size) (or of the episodes idx: sorted, distinct), float32, scaled to
         order one, with the configured sensor noise drawn from each episode's generator."""
         idx = np.arange(self.B) if idx is None else np.asarray(idx, int)
-        sig = self.signals  # finite (step)
-        obs = np.empty((self.B, self.obs_size))
-        obs[:, 0] = (self.target - self.plant.psi) / self.psi_s
-        obs[:, 1] = self.plant.omega / self.rate_s
-        obs[:, 2] = (self.T0 - self.t) / self.T_s
-        obs[:, 3:6] = sig / self._signal_scales
-        obs[:, 6:8] = self._obs_task  # target / psi_s, T0 / T_s: fixed over an episode
-        obs[:, 8] = self.last_action
+        noise = None
         if self._noise_cols.size and idx.size:
             # one draw per noisy entry from each episode's generator, in MEASURED order
             k = self._noise_cols.size
@@ -212,18 +207,40 @@ class Core:
                 noise = self._noise.draw(rngs, idx)
             else:
                 noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
+        extra = self._mode_entries()
+        b = self.cfg.limits.observation_bound
+        if self.plant.stepper._compiled:  # one compiled call, the same arithmetic (kernels.observe)
+            out = np.empty((idx.size, self.obs_size), np.float32)
+            kernels.observe(idx, self.target, self.plant.psi, self.plant.omega, self.T0, self.t, self.signals,
+                            self._signal_scales, self._obs_task, self.last_action, self.psi_s, self.rate_s, self.T_s,
+                            self._noise_cols, self._noise_std, self._no_noise if noise is None else noise,
+                            self._no_modes if extra is None else extra, float(b), out)
+            return out
+        obs = np.empty((self.B, self.obs_size))
+        obs[:, 0] = (self.target - self.plant.psi) / self.psi_s
+        obs[:, 1] = self.plant.omega / self.rate_s
+        obs[:, 2] = (self.T0 - self.t) / self.T_s
+        obs[:, 3:6] = self.signals / self._signal_scales  # finite (step)
+        obs[:, 6:8] = self._obs_task  # target / psi_s, T0 / T_s: fixed over an episode
+        obs[:, 8] = self.last_action
+        if noise is not None:
             if idx.size == self.B:  # (every episode, in order: a slice, not a fancy-index scatter)
                 obs[:, self._noise_cols] += self._noise_std * noise
             else:
                 obs[idx[:, None], self._noise_cols] += self._noise_std * noise
-        if self.cfg.observation == "full":
-            st = self.plant.stepper
-            k = self.mode_tip.size
-            obs[:, 9: 9 + k] = st.eta[:, :k] * self.mode_tip / self.v_s
-            obs[:, 9 + k:] = st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)
+        if extra is not None:
+            obs[:, len(MEASURED):] = extra
         out = _finite(obs[idx] if idx.size < self.B else obs)
-        b = self.cfg.limits.observation_bound
         return np.clip(out, -b, b, out=out).astype(np.float32)
+
+    def _mode_entries(self) -> np.ndarray | None:
+        """The "full" observation's modal tip entries (B, 2 k), or None (the measured observation)."""
+        if self.cfg.observation != "full":
+            return None
+        st = self.plant.stepper
+        k = self.mode_tip.size
+        return np.concatenate([st.eta[:, :k] * self.mode_tip / self.v_s,
+                               st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)], axis=1)
 
     def metrics(self) -> dict[str, np.ndarray]:
         """The reward-independent metrics of product.md so far, each (B,) [rad, rad/s, m, m, m, -]."""

@@ -456,3 +456,34 @@ def interval_end(rec, t0, offsets, T0, settle, max_v, failed, failed_before, div
                 res_time[b] += 1.0
                 res_peak[b] = max(res_peak[b], av)
             max_abs[b] = max(max_abs[b], av)
+
+
+# -- the environment's observations (core.Core.observe) ----------------------------------------------
+@_jit()
+def observe(idx, target, psi, omega, T0, t, signals, signal_scales, obs_task, last_action, psi_s, rate_s, T_s,
+            noise_cols, noise_std, noise, extra, bound, out):
+    """core.Core.observe's arithmetic for the episodes idx into out (len(idx), 9 + e) float32: the
+    measured entries scaled to order one, the noise rows (len(idx), k) added to the columns
+    noise_cols (k = 0: none), the "full" mode's entries extra (B, e) after them; non-finite
+    entries set to 0, all clipped to +-bound."""
+    m = 9 + extra.shape[1]
+    row = np.empty(m)
+    for r in range(idx.shape[0]):
+        b = idx[r]
+        row[0] = (target[b] - psi[b]) / psi_s
+        row[1] = omega[b] / rate_s
+        row[2] = (T0[b] - t[b]) / T_s
+        for j in range(3):
+            row[3 + j] = signals[b, j] / signal_scales[j]
+        row[6], row[7] = obs_task[b, 0], obs_task[b, 1]
+        row[8] = last_action[b]
+        if noise.shape[1] > 0:
+            for c in range(noise_cols.shape[0]):
+                row[noise_cols[c]] += noise_std[c] * noise[r, c]
+        for j in range(extra.shape[1]):
+            row[9 + j] = extra[b, j]
+        for j in range(m):
+            v = row[j]
+            if not math.isfinite(v):
+                v = 0.0
+            out[r, j] = min(max(v, -bound), bound)

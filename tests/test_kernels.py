@@ -307,3 +307,27 @@ def test_episode_metrics_equal_numpy(monkeypatch):
     for k in m_ref:
         assert m_new[k] == pytest.approx(m_ref[k], rel=1e-8, abs=1e-15), k
     np.testing.assert_allclose(r_new, r_ref, rtol=1e-8, atol=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["measured", "full"])
+def test_observations_equal_numpy_bit_for_bit(mode):
+    """kernels.observe against Core.observe's numpy branch on the same state and noise: all
+    episodes and a subset (as an autoreset asks), with sensor noise, in both observation modes."""
+    import copy
+
+    from rotbeam_env.core import Core
+
+    cfg = load_env_config("slew_flexible", {"observation": mode})
+    core = Core(cfg, 5)
+    rngs = [np.random.default_rng(70 + i) for i in range(5)]
+    core.reset(np.arange(5), rngs)
+    for a in np.random.default_rng(7).uniform(-1.0, 1.0, (12, 5)):
+        core.step(a)
+    assert core.plant.stepper._compiled
+    for idx in (np.arange(5), np.array([1, 3])):
+        new = core.observe(copy.deepcopy(rngs), idx)
+        core.plant.stepper._compiled = False
+        ref = core.observe(copy.deepcopy(rngs), idx)
+        core.plant.stepper._compiled = True
+        assert new.dtype == np.float32 and new.shape == (idx.size, core.obs_size)
+        np.testing.assert_array_equal(new, ref)
