@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernels, randomize, rewards
+from . import kernels_env, randomize, rewards
 from .noise import NoiseBlocks
 from .env_config import EnvConfig
 from .plant import Plant, fibre_distance
@@ -55,7 +55,7 @@ class Core:
         # running metric accumulators, (B,) each
         self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
         self._noise = None  # NoiseBlocks, made with the noise columns (_scales' caller)
-        self._no_noise = np.zeros((0, 0))  # (kernels.observe's stand-ins for no noise, no modal entries)
+        self._no_noise = np.zeros((0, 0))  # (kernels_env.observe's stand-ins for no noise, no modal entries)
         self._no_modes = np.zeros((self.B, 0))
         self._noise_blocks = bool(noise_blocks)
 
@@ -163,11 +163,11 @@ class Core:
         (m, B, 3): divergence (a failed solve, a non-finite record, a tip beyond limits.max_deflection),
         the signals at its end (kept at their last values once diverged: finite by construction),
         and the running metrics. Returns the episodes that diverged in it, (B,). Compiled where the
-        integrator's kernels are (`kernels.interval_end`, the same arithmetic per episode)."""
+        integrator's kernels are (`kernels_env.interval_end`, the same arithmetic per episode)."""
         m = self.m
         if self.plant.stepper._compiled:  # the bookkeeping follows the integrator's path
             newly = np.empty(self.B, bool)
-            kernels.interval_end(rec, self.t, self._rec_offsets[: rec.shape[0], 0], self.T0, float(self.cfg.settle),
+            kernels_env.interval_end(rec, self.t, self._rec_offsets[: rec.shape[0], 0], self.T0, float(self.cfg.settle),
                                  self._max_v, self.plant.failed, failed_before, self.diverged, self.signals,
                                  m["peak_tip"], m["peak_strain"], m["res_sq"], m["res_time"], m["res_peak"],
                                  m["max_abs"], newly)
@@ -209,9 +209,9 @@ class Core:
                 noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
         extra = self._mode_entries()
         b = self.cfg.limits.observation_bound
-        if self.plant.stepper._compiled:  # one compiled call, the same arithmetic (kernels.observe)
+        if self.plant.stepper._compiled:  # one compiled call, the same arithmetic (kernels_env.observe)
             out = np.empty((idx.size, self.obs_size), np.float32)
-            kernels.observe(idx, self.target, self.plant.psi, self.plant.omega, self.T0, self.t, self.signals,
+            kernels_env.observe(idx, self.target, self.plant.psi, self.plant.omega, self.T0, self.t, self.signals,
                             self._signal_scales, self._obs_task, self.last_action, self.psi_s, self.rate_s, self.T_s,
                             self._noise_cols, self._noise_std, self._no_noise if noise is None else noise,
                             self._no_modes if extra is None else extra, float(b), out)

@@ -38,7 +38,7 @@ def _guard_cache(here: Path | None = None) -> None:
     any is loaded. Where the package directory is read-only, numba caches elsewhere and the
     installed sources cannot change anyway."""
     here = Path(__file__).resolve().parent if here is None else here  # (a directory: tests)
-    sources = [here / name for name in ("kernels_model.py", "kernels_propagator.py", "kernels.py")]
+    sources = [here / name for name in ("kernels_model.py", "kernels_propagator.py", "kernels.py", "kernels_env.py")]
     try:
         digest = hashlib.sha256(b"".join(f.read_bytes() for f in sources)).hexdigest()
         cache = here / "__pycache__"

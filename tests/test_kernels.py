@@ -57,7 +57,7 @@ def test_changed_kernel_source_clears_the_cached_machine_code(tmp_path):
     kernel source changes, and keeps them while none does."""
     from rotbeam_env.kernels_model import _guard_cache
 
-    for name in ("kernels_model.py", "kernels_propagator.py", "kernels.py"):
+    for name in ("kernels_model.py", "kernels_propagator.py", "kernels.py", "kernels_env.py"):
         (tmp_path / name).write_text(f"# {name}\n")
     cache = tmp_path / "__pycache__"
     _guard_cache(tmp_path)
@@ -294,7 +294,7 @@ def test_sharded_batch_works_in_a_forked_child():
 
 def test_episode_metrics_equal_numpy(monkeypatch):
     """A whole SlewFlexible episode (impulse, settling window) on both paths: the running metrics
-    (kernels.interval_end against Core's numpy bookkeeping) and the rewards agree."""
+    (kernels_env.interval_end against Core's numpy bookkeeping) and the rewards agree."""
     def run():
         env = gym.make("rotbeam_env/SlewFlexible-v0")
         env.reset(seed=5, options={"params": {"task.T0": 1.4}})
@@ -311,7 +311,7 @@ def test_episode_metrics_equal_numpy(monkeypatch):
 
 @pytest.mark.parametrize("mode", ["measured", "full"])
 def test_observations_equal_numpy_bit_for_bit(mode):
-    """kernels.observe against Core.observe's numpy branch on the same state and noise: all
+    """kernels_env.observe against Core.observe's numpy branch on the same state and noise: all
     episodes and a subset (as an autoreset asks), with sensor noise, in both observation modes."""
     import copy
 
