@@ -118,7 +118,9 @@ class RotbeamEnv(gym.Env):
 
     * v0: initial version. SlewFlexible-v0's plant (2026-12-13, before any release): 6 elements with
       the element-mean membrane strain, converged to 0.2 % (it had 8 elements with the pointwise strain,
-      whose membrane locking made the non-linear response 7 % too stiff; benchmarks/mesh.py).
+      whose membrane locking made the non-linear response 7 % too stiff; benchmarks/mesh.py). Its
+      end-of-step solve to rtol 1e-4 instead of 1e-6 (2026-12-13, before any release): the solve's
+      error, 5.5e-5 of the peak, is 0.3 % of the 20 ms step's own (README "Environments").
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}

@@ -16,7 +16,7 @@ plant:
     - section.wall=0.001
     - section.layup=[0, 0]
     - integrator.dt=0.02
-    - integrator.rtol=1.0e-4   # the end-of-step solve to 1 % of the 20 ms step's truncation error (README "Environments")
+    - integrator.rtol=1.0e-4   # the end-of-step solve's error well under 1 % of the 20 ms step's truncation error (README "Environments")
 task: {kind: slew, psi0: 0.3, T0: 1.5}
 randomize:
   hub.k_v: {law: gamma, delta: 0.05}
