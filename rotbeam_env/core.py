@@ -167,10 +167,10 @@ class Core:
         m = self.m
         if self.plant.stepper._compiled:  # the bookkeeping follows the integrator's path
             newly = np.empty(self.B, bool)
-            kernels_env.interval_end(rec, self.t, self._rec_offsets[: rec.shape[0], 0], self.T0, float(self.cfg.settle),
-                                 self._max_v, self.plant.failed, failed_before, self.diverged, self.signals,
-                                 m["peak_tip"], m["peak_strain"], m["res_sq"], m["res_time"], m["res_peak"],
-                                 m["max_abs"], newly)
+            kernels_env.interval_end(rec, self.t, self._rec_offsets[: rec.shape[0], 0], self.T0,
+                                     float(self.cfg.settle), self._max_v, self.plant.failed, failed_before,
+                                     self.diverged, self.signals, m["peak_tip"], m["peak_strain"], m["res_sq"],
+                                     m["res_time"], m["res_peak"], m["max_abs"], newly)
             return newly
         end = rec[-1]
         bad = (self.plant.failed & ~failed_before) | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > self._max_v)
@@ -212,9 +212,10 @@ class Core:
         if self.plant.stepper._compiled:  # one compiled call, the same arithmetic (kernels_env.observe)
             out = np.empty((idx.size, self.obs_size), np.float32)
             kernels_env.observe(idx, self.target, self.plant.psi, self.plant.omega, self.T0, self.t, self.signals,
-                            self._signal_scales, self._obs_task, self.last_action, self.psi_s, self.rate_s, self.T_s,
-                            self._noise_cols, self._noise_std, self._no_noise if noise is None else noise,
-                            self._no_modes if extra is None else extra, float(b), out)
+                                self._signal_scales, self._obs_task, self.last_action, self.psi_s, self.rate_s,
+                                self.T_s, self._noise_cols, self._noise_std,
+                                self._no_noise if noise is None else noise,
+                                self._no_modes if extra is None else extra, float(b), out)
             return out
         obs = np.empty((self.B, self.obs_size))
         obs[:, 0] = (self.target - self.plant.psi) / self.psi_s
