@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from . import kernels
+from . import kernels, kernels_dense
 from .dense import Step
 
 _NOTICE_GIVEN = False  # the first-compilation notice is printed once per process
@@ -129,5 +129,5 @@ class CompiledStep:
         W = self._dense_weights(offsets)
         Wk = None if st.kappa is None else self._dense_curvature_weights(offsets)
         d = self._kernel_data()
-        return kernels.dense_uniform(W, Wk, st.eta0, st.deta0, st.r0, st.r1, st.kappa, st.k_low, d["c"],
+        return kernels_dense.dense_uniform(W, Wk, st.eta0, st.deta0, st.r0, st.r1, st.kappa, st.k_low, d["c"],
                                      offsets_array, self.h, self._P, self._vel)

@@ -24,9 +24,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from .kernels_model import (  # noqa: F401  (re-exported: the tests reach the pieces through kernels)
-    AVAILABLE, FASTMATH, _gradient, _hessian, _jacobian_lu, _jit, _lu, _lu_solve, _norm, _norm_w, _point_strains, _rho,
-    numba, sparse_strain_map,
+    AVAILABLE, FASTMATH, _gradient, _hessian, _jacobian, _jit, _norm, _norm_w, _point_strains, _rho, numba,
+    sparse_strain_map,
 )
+from .kernels_lu import _lu, _lu_solve
 from .kernels_propagator import _curvature_mode, _propagate_mode  # noqa: F401  (re-exported, as above)
 
 #: Batches at least this large are stepped as one range of samples per core (`step`).
@@ -229,13 +230,15 @@ def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
     nR, scale = residual(r1, R, q)
     used += 1
     LUb, pv = LU[bi], piv[bi]
+    J = np.empty((n, n))
     stale = not J_ok[bi]
     ok = False
     for it in range(max_newton + max_newton // 2):
         if stale:
             jacs += 1
-            _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights,
-                         nq_avg, sec, LUb, pv)
+            _jacobian(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg,
+                      sec, J)
+            _lu(J, LUb, pv)
         _lu_solve(LUb, pv, R, dr)
         err = _norm_w(omega, bi, We, Wd, dr)
         if math.isfinite(err) and err <= rtol * (scale + _norm_w(omega, bi, We, Wd, r1)):
@@ -374,51 +377,3 @@ def hub_jump(w0, a0, w1, a1, fA, fT, Ghat, eta, deta, failed, r0, r_prev):
                 y += Ghat[bi, i, j] * (0.5 * da * eta[bi, j] + dw * deta[bi, j])
             r0[bi, i] += y
             r_prev[bi, i] += y
-
-
-# -- dense output of a uniform step (dense.DenseOutput._dense_uniform) ------------------------------
-@_jit()
-def _dense_uniform_kernel(W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel, out):
-    """Probe values at `offsets` (m,) of a uniform step h into out (m, B, n_p): the cached weights W
-    (B, m n_p, 4 n) of (eta0, eta0', r0, r1 - r0) on the modes above k, the curvature weights Wk
-    (B, m n_p, n) of kappa, and the k re-linearised low modes from their own propagators."""
-    B, k = k_low.shape
-    n = eta0.shape[1]
-    n_p = P.shape[1]
-    pm = np.empty(8)
-    xe = np.empty(k)
-    xd = np.empty(k)
-    x = np.empty(4 * n)
-    for bi in range(B):
-        for i in range(n):
-            x[i], x[n + i], x[2 * n + i], x[3 * n + i] = eta0[bi, i], deta0[bi, i], r0[bi, i], r1[bi, i] - r0[bi, i]
-        for o in range(offsets.shape[0]):
-            t = offsets[o]
-            for j in range(k):
-                _propagate_mode(k_low[bi, j], c[bi, j], t, pm)
-                ramp_e, ramp_d = t * pm[4] - pm[6], t * pm[5] - pm[7]
-                dr = (r1[bi, j] - r0[bi, j]) / h
-                xe[j] = pm[0] * eta0[bi, j] + pm[1] * deta0[bi, j] + pm[4] * r0[bi, j] + ramp_e * dr
-                xd[j] = pm[2] * eta0[bi, j] + pm[3] * deta0[bi, j] + pm[5] * r0[bi, j] + ramp_d * dr
-            for p in range(n_p):
-                row = o * n_p + p
-                y = 0.0
-                for j in range(4 * n):
-                    y += W[bi, row, j] * x[j]
-                if has_kappa:
-                    for j in range(n):
-                        y += Wk[bi, row, j] * kappa[bi, j]
-                for j in range(k):
-                    y += P[bi, p, j] * (xd[j] if vel[p] else xe[j])
-                out[o, bi, p] = y
-
-
-def dense_uniform(W, Wk, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel) -> np.ndarray:
-    """All outputs of a uniform step, (m, B, n_p) (as dense.DenseOutput._dense_uniform); Wk, kappa
-    None when no sample carries the curvature term."""
-    out = np.empty((offsets.shape[0], k_low.shape[0], P.shape[1]))
-    has = kappa is not None
-    if not has:
-        Wk, kappa = np.zeros((1, 1, 1)), np.zeros((1, 1))
-    _dense_uniform_kernel(W, Wk, has, eta0, deta0, r0, r1, kappa, k_low, c, offsets, float(h), P, vel, out)
-    return out

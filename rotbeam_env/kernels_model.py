@@ -28,6 +28,11 @@ except ImportError:  # pragma: no cover
 FASTMATH = {"reassoc", "contract", "nsz"}
 
 
+#: The kernels' source files, fingerprinted together by `_guard_cache`.
+KERNEL_SOURCES = ("kernels_model.py", "kernels_propagator.py", "kernels_lu.py", "kernels.py", "kernels_dense.py",
+                  "kernels_env.py")
+
+
 def _guard_cache(here: Path | None = None) -> None:
     """Delete the kernels' cached machine code when any of their sources has changed.
 
@@ -38,7 +43,7 @@ def _guard_cache(here: Path | None = None) -> None:
     any is loaded. Where the package directory is read-only, numba caches elsewhere and the
     installed sources cannot change anyway."""
     here = Path(__file__).resolve().parent if here is None else here  # (a directory: tests)
-    sources = [here / name for name in ("kernels_model.py", "kernels_propagator.py", "kernels.py", "kernels_env.py")]
+    sources = [here / name for name in KERNEL_SOURCES]
     try:
         digest = hashlib.sha256(b"".join(f.read_bytes() for f in sources)).hexdigest()
         cache = here / "__pycache__"
@@ -256,81 +261,13 @@ def _norm_w(omega, bi, We, Wd, x):
     return math.sqrt(acc)
 
 
-# -- the Newton Jacobian (newton.ChordNewton._jacobian_inverse), as LU factors -----------------------
+# -- the Newton Jacobian (newton.ChordNewton._jacobian_inverse) --------------------------------------
 @_jit()
-def _lu(J, LU, piv):
-    """LU = P J by Doolittle with partial pivoting (row k swapped with piv[k]); NaN factors where a
-    pivot is exactly zero (singular), so that a solve gives NaN, as an inverse would. Four rows
-    are eliminated per pass over the pivot row (one load of it for four updates): measured on
-    26 x 26, 8.8 -> 5.0 us."""
-    n = J.shape[0]
-    for i in range(n):
-        for j in range(n):
-            LU[i, j] = J[i, j]
-    for k in range(n):
-        p, best = k, abs(LU[k, k])
-        for i in range(k + 1, n):
-            a = abs(LU[i, k])
-            if a > best:
-                p, best = i, a
-        piv[k] = p
-        if best == 0.0:
-            LU[:, :] = np.nan
-            for i in range(k, n):  # (valid row indices for the solve, which then gives NaN)
-                piv[i] = i
-            return
-        if p != k:
-            for j in range(n):
-                t = LU[k, j]
-                LU[k, j] = LU[p, j]
-                LU[p, j] = t
-        inv = 1.0 / LU[k, k]
-        i = k + 1
-        while i + 3 < n:
-            f0, f1, f2, f3 = LU[i, k] * inv, LU[i + 1, k] * inv, LU[i + 2, k] * inv, LU[i + 3, k] * inv
-            LU[i, k], LU[i + 1, k], LU[i + 2, k], LU[i + 3, k] = f0, f1, f2, f3
-            for j in range(k + 1, n):
-                u = LU[k, j]
-                LU[i, j] -= f0 * u
-                LU[i + 1, j] -= f1 * u
-                LU[i + 2, j] -= f2 * u
-                LU[i + 3, j] -= f3 * u
-            i += 4
-        while i < n:
-            f0 = LU[i, k] * inv
-            LU[i, k] = f0
-            for j in range(k + 1, n):
-                LU[i, j] -= f0 * LU[k, j]
-            i += 1
-
-
-@_jit(inline=True)
-def _lu_solve(LU, piv, b, x):
-    """x = J^-1 b from the factors of `_lu`."""
-    n = b.shape[0]
-    x[:] = b
-    for k in range(n):
-        p = piv[k]
-        if p != k:
-            x[k], x[p] = x[p], x[k]
-    for i in range(n):
-        y = x[i]
-        for j in range(i):
-            y -= LU[i, j] * x[j]
-        x[i] = y
-    for i in range(n - 1, -1, -1):
-        y = x[i]
-        for j in range(i + 1, n):
-            y -= LU[i, j] * x[j]
-        x[i] = y / LU[i, i]
-
-
-@_jit()
-def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg,
-                 sec, LU, piv):
-    """LU factors of the Newton Jacobian J = I - (d rho/d eta) W_eta - (d rho/d eta') W_eta' of sample bi
-    at q (newton.ChordNewton._jacobian_inverse, which forms the inverse instead); nq_avg as in `_rho`
-    (the averaged membrane adds its pointwise Hessian terms and, per element, (EA / L_e) G_e G_e^T)."""
+def _jacobian(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg, sec, J):
+    """J (n, n) = the Newton Jacobian I - (d rho/d eta) W_eta - (d rho/d eta') W_eta' of sample bi at q
+    (newton.ChordNewton._jacobian_inverse, which inverts it; the compiled chord keeps its LU factors,
+    kernels_lu); nq_avg as in `_rho` (the averaged membrane adds its pointwise Hessian terms and,
+    per element, (EA / L_e) G_e G_e^T)."""
     n = We.shape[0]
     D = np.empty((n, n))
     for i in range(n):
@@ -405,9 +342,7 @@ def _jacobian_lu(bi, w, acc, We, Wd, q, Ghat, Phi, shift, nonlinear, quartic, id
                     for col in range(n):
                         KP[i, col] += x * Phi[bi, j, col]
         D -= np.dot(Phi[bi].T, KP)
-    J = np.empty((n, n))
     for i in range(n):
         for j in range(n):
             J[i, j] = -D[i, j] * We[j] - w * Ghat[bi, i, j] * Wd[j]
         J[i, i] += 1.0
-    _lu(J, LU, piv)

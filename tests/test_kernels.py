@@ -55,9 +55,9 @@ def test_lu_of_a_singular_matrix_gives_nan():
 def test_changed_kernel_source_clears_the_cached_machine_code(tmp_path):
     """numba tracks only a function's own file: the guard drops every kernel cache file when any
     kernel source changes, and keeps them while none does."""
-    from rotbeam_env.kernels_model import _guard_cache
+    from rotbeam_env.kernels_model import KERNEL_SOURCES, _guard_cache
 
-    for name in ("kernels_model.py", "kernels_propagator.py", "kernels.py", "kernels_env.py"):
+    for name in KERNEL_SOURCES:
         (tmp_path / name).write_text(f"# {name}\n")
     cache = tmp_path / "__pycache__"
     _guard_cache(tmp_path)
