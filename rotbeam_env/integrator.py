@@ -139,8 +139,9 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
         if not model.nonlinear:
             return np.zeros((s.omega.shape[0], self.k))
         q1 = _mv(s.Phi, s.fA / s.omega**2)
-        low = s.Phi[..., : self.k]  # only the re-linearised modes use it (a three-operand einsum over
-        return np.einsum("bim,bim->bm", low, tangent(model, q1) @ low)  # all n modes: 1.2 ms for 64)
+        # only the re-linearised modes use it: the tangent projected on them (the full tangent
+        # took 5.4 of a 64-env reset's 15 ms)
+        return np.diagonal(tangent(model, q1, s.Phi[..., : self.k]), axis1=-2, axis2=-1).copy()
 
     # -- the modal right-hand side ------------------------------------------------------
     def _hub(self, t, side: str, idx=None):

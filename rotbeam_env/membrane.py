@@ -53,7 +53,8 @@ def gradient(s: np.ndarray, w: np.ndarray, n_elem: int, EA: np.ndarray) -> np.nd
 
 
 def tangent(s: np.ndarray, w: np.ndarray, n_elem: int, EA: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """d^2 dU / d q^2 [N/m], (B, n, n), with T (S, n, 4, P) the strain map (strains = q T).
+    """d^2 dU / d q^2 [N/m], (B, n, n), with T (S, n, 4, P) the strain map (strains = q T), or its
+    projection on a basis (B, k, 4, P), which gives the projected tangent (B, k, k).
 
     Pointwise part w_p EA [(eps_bar - eps_p) d2eps - d eps_p d eps_p^T] (d2eps = 1 on a and c)
     and, from the mean, the element-wise rank-one part (EA / L_e) G_e G_e^T with

@@ -229,15 +229,24 @@ def internal_force(model: BeamModel, q: np.ndarray) -> np.ndarray:
     return g @ T[0].T if T.shape[0] == 1 else np.matmul(T, g[..., None])[..., 0]
 
 
-def tangent(model: BeamModel, q: np.ndarray) -> np.ndarray:
-    """K_nl(q) = d f_nl / dq [N/m], symmetric, (B, n, n) (the consistent tangent, not Eq. 25's secant)."""
+def tangent(model: BeamModel, q: np.ndarray, basis: np.ndarray | None = None) -> np.ndarray:
+    """K_nl(q) = d f_nl / dq [N/m], symmetric, (B, n, n) (the consistent tangent, not Eq. 25's secant).
+
+    `basis` (B, n, k): the projection basis^T K_nl basis (B, k, k) instead, formed by projecting
+    the strain map first (K is T H T^T, linear in T on each side), which is exact and costs k / n
+    of the full tangent's products (the resets' stiffening needs 4 diagonal entries of 20 modes)."""
     B = q.shape[0]
     if not model.nonlinear:
-        return np.zeros((B, model.n, model.n))
+        k = model.n if basis is None else basis.shape[-1]
+        return np.zeros((B, k, k))
     s = strains(model, q)
     H = hessian(s, model.constants, model.quartic) * model.point_weights  # (B, 4, 4, P)
     S, n = model.strain_map.shape[:2]
     T = model.strain_map.reshape(S, n, 4, -1)  # (S, n, 4, P)
+    if basis is not None:
+        k = basis.shape[-1]
+        T = np.matmul(np.swapaxes(basis, -1, -2), T.reshape(S, n, -1)).reshape(B, k, 4, -1)  # (B, k, 4, P)
+        S, n = B, k
     # T H T^T: the 4x4 blocks first, one small matmul per point (Y = T H, (B, P, n, 4)), then
     # points and components together in one GEMM (einsum over both is three times slower)
     Tp = np.moveaxis(T, -1, 1)  # (S, P, n, 4)

@@ -9,6 +9,7 @@ import pytest
 
 from rotbeam_env import assembly, element
 from rotbeam_env.assembly import THETA, U, V
+from rotbeam_env.config import load_config, section_properties
 from rotbeam_env.model import (
     build_model,
     centrifugal_load,
@@ -98,6 +99,24 @@ def test_internal_force_is_energy_gradient_and_tangent_is_its_jacobian(sec, stra
     assert KT.shape == (n, n)
     np.testing.assert_allclose(KT, J_fd, rtol=0, atol=1e-7 * np.abs(KT).max())
     np.testing.assert_allclose(KT, KT.T, rtol=0, atol=1e-12 * np.abs(KT).max())
+
+
+@pytest.mark.parametrize("membrane", ["point", "average"])
+def test_projected_tangent_equals_the_projection_of_the_tangent(membrane):
+    """tangent(model, q, basis) = basis^T K_nl(q) basis, per sample, with a basis of its own per
+    sample (the strain map projected first: an independent path to the same bilinear form)."""
+    cfg = load_config(None, ["beam.elements=5", f"model.membrane={membrane}"])
+    sections = section_properties(cfg, {"section.material.E1": np.array([1.0e11, 1.3e11, 1.6e11])})  # S = 3
+    model = build_model(sections=sections, length=1.0, hub_radius=0.2, n_elem=5, rigid_hub=False, membrane=membrane)
+    assert model.S == 3
+    rng = np.random.default_rng(11)
+    q = np.stack([random_state(model, rng) for _ in range(3)])
+    basis = rng.standard_normal((3, model.n, 4))
+    full = tangent(model, q)
+    want = np.swapaxes(basis, -1, -2) @ full @ basis
+    got = tangent(model, q, basis)
+    assert got.shape == (3, 4, 4)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.abs(want).max())
 
 
 def green_lagrange_energy(model, sec, q_free, n_gauss=8):
