@@ -15,6 +15,9 @@ from . import kernels, kernels_dense
 from .dense import Step
 
 _NOTICE_GIVEN = False  # the first-compilation notice is printed once per process
+#: The step kernel's arguments for no pending jump (jw0, ja0, jw1, ja1) and no outputs (offsets, W, Wk, out)
+_NO_JUMP = (np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
+_NO_DENSE = (np.zeros(0), np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros((0, 1, 1)))
 
 
 def _c(a) -> np.ndarray:
@@ -73,8 +76,11 @@ class CompiledStep:
                                   _c(np.broadcast_to(p.P2, (self.B, self.n, 2))), _c(q))
         return hit
 
-    def _compiled_substep(self, t0: np.ndarray, t1: np.ndarray, tau: float) -> Step:
-        """_substep for every sample from t0[0] over tau > 0, in one compiled call.
+    def _compiled_substep(self, t0: np.ndarray, t1: np.ndarray, tau: float, times: np.ndarray | None = None) -> Step:
+        """_substep for every sample from t0[0] over tau > 0, in one compiled call, which first adds
+        a pending jump of the hub terms (`_compiled_jump`) and, given `times` (a uniform step's
+        output instants), writes the step's outputs too (Step.outputs, (m, B, n_p): the values of
+        dense.DenseOutput._dense_uniform, in the same parallel call instead of another one).
 
         The state arrays are C-contiguous by construction (the kernel and the numpy path both
         make new contiguous arrays; resets write in place), so they are passed as they are."""
@@ -92,6 +98,15 @@ class CompiledStep:
         k_low = np.empty((B, self.k))
         flags = np.empty((B, 2), bool)  # curved, went to Newton
         counts = np.zeros((B, 2), np.int64)  # rho evaluations, Jacobians
+        jump = self._jump is not None
+        jw0, ja0, jw1, ja1 = self._jump if jump else _NO_JUMP
+        self._jump = None
+        if times is not None:
+            offsets, offsets_array = self._offsets_of(times, float(t0[0]))
+            W, Wk = self._dense_weights(offsets), self._dense_curvature_weights(offsets)
+            outputs = np.empty((offsets_array.shape[0], B, self._P.shape[1]))
+        else:
+            offsets_array, W, Wk, outputs = _NO_DENSE
         args = (
             tau, float(t0[0]), w0, w1, a1, self.rtol, self.max_fixed_point, self.max_newton, d["too_far"],
             eta0, deta0, r0, self._r_prev, self._tau_prev, self._has_prev, self._shift, self._g1,
@@ -100,6 +115,7 @@ class CompiledStep:
             self.newton, self.failed, self.diverged, self.t_fail, self._LU, self._piv, self._LU_ok,
             st.max_slope, st.max_rotation, st.q_norm2_integral, self._q_end,
             eta1, deta1, r1, k_low, kappa, flags, counts, d["nq_avg"],
+            jump, jw0, ja0, jw1, ja1, times is not None, W, Wk, offsets_array, self.h, self._P, self._vel, outputs,
         )
         kernels.step(*args)
         self.eta, self.deta, self._r0 = eta1, deta1, r1
@@ -108,7 +124,21 @@ class CompiledStep:
         st.jacobians += int(counts[:, 1].sum())
         st.newton_samples += int(flags[:, 1].sum())
         st.substeps += 1
-        return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if flags[:, 0].any() else None)
+        return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if flags[:, 0].any() else None,
+                    outputs if times is not None else None)
+
+    def _defer_jump(self, w0, a0, w1, a1) -> None:
+        """set_law(continuous)'s jump of the hub terms (B,) each, left to the next compiled step,
+        which adds it first (one parallel call instead of two); `_apply_jump` adds it at once where
+        anything else reads rho first (set_law itself, the numpy substeps, reset_samples)."""
+        self._jump = tuple(_c(x) for x in (w0, a0, w1, a1))  # ((B,) each: the law's rates, the last step's)
+
+    def _apply_jump(self) -> None:
+        """Add the pending jump of the hub terms now, if there is one (`_defer_jump`)."""
+        if self._jump is not None:
+            w0, a0, w1, a1 = self._jump
+            self._jump = None
+            self._compiled_jump(w0, a0, w1, a1)
 
     def _compiled_jump(self, w0, a0, w1, a1) -> None:
         """rho(t+) - rho(t-) of the hub terms added to rho and its past value (set_law(continuous))."""
@@ -117,15 +147,20 @@ class CompiledStep:
         kernels.hub_jump(w0, a0, w1, a1, d["fA"], d["fT"], d["Ghat"], self.eta, self.deta, self.failed, self._r0,
                          self._r_prev)
 
-    def _compiled_dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
-        """dense.DenseOutput._dense_uniform in one compiled call, (m, B, n_p)."""
-        key = (times.tobytes(), float(st.t0[0]))  # the same offsets recur every step
+    def _offsets_of(self, times: np.ndarray, t0: float) -> tuple[tuple, np.ndarray]:
+        """The offsets of output instants in a step from t0, as a tuple (the weights' cache key) and
+        an array; the same offsets recur every step."""
+        key = (times.tobytes(), t0)
         if key not in self._offset_keys:
             if len(self._offset_keys) > 64:
                 self._offset_keys.clear()
-            offsets = tuple(np.round(times - st.t0[0], 12))
+            offsets = tuple(np.round(times - t0, 12))
             self._offset_keys[key] = (offsets, np.array(offsets))
-        offsets, offsets_array = self._offset_keys[key]
+        return self._offset_keys[key]
+
+    def _compiled_dense_uniform(self, st: Step, times: np.ndarray) -> np.ndarray:
+        """dense.DenseOutput._dense_uniform in one compiled call, (m, B, n_p)."""
+        offsets, offsets_array = self._offsets_of(times, float(st.t0[0]))
         W = self._dense_weights(offsets)
         Wk = None if st.kappa is None else self._dense_curvature_weights(offsets)
         d = self._kernel_data()

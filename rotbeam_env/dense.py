@@ -29,6 +29,7 @@ class Step(NamedTuple):
     r1: np.ndarray
     k_low: np.ndarray  # (B, k) stiffness of the re-linearised low modes over this step [1/s^2]
     kappa: np.ndarray | None = None  # (B, n) curvature of rho, (r1 - 2 r0 + r_prev)/2, on the stiff modes
+    outputs: np.ndarray | None = None  # (m, B, n_p) the probes at the instants the compiled step was given
 
 
 class DenseOutput:

@@ -115,6 +115,7 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
         self._low_dense = None
         self._r0 = None
         self._kdata = None
+        self._jump = None  # a jump of rho's hub terms left to the next compiled step (set_law)
         self._offset_keys: dict = {}  # dense-output offsets of recurring output instants
         self._compiled = self._use_kernels()
         self.set_law(self.law)
@@ -175,14 +176,16 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
         `continuous`: the new law has the same psi' at this instant (only psi'' jumps), as at a
         zero-order-hold boundary. rho(t+) then follows from the last rho by the jump of its hub
         terms alone, and the extrapolation of rho carries over (shifted by the jump), so that the
-        next step starts from a second-order predictor instead of a constant one."""
+        next step starts from a second-order predictor instead of a constant one. On the compiled
+        path the jump is added by the next step's call (`_defer_jump`)."""
+        self._apply_jump()  # (a jump still pending from the last switch comes first)
         self.law = law
         if continuous and self._r0 is not None:
             w0, a0 = self._hub_end  # the last law's values where the last advance ended
             w1, a1 = self._hub(self.t, "right")
             s = self.system
             if self._compiled:
-                self._compiled_jump(w0, a0, w1, a1)
+                self._defer_jump(w0, a0, w1, a1)
                 bps = law.breakpoints()
                 self._bps = bps if bps.ndim == 2 and bps.dtype == float else np.asarray(bps, float).reshape(self.B, -1)
                 self._t_end, self._w_end, self._a_end = np.full(self.B, float(self.t)), w1, None  # psi' is continuous
@@ -366,13 +369,14 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
                 end = np.full(self.B, T1)
                 failed, diverged = self.failed.copy(), self.diverged.copy()
                 uniform = abs(T1 - self.t - self.h) <= eps
-                if self._compiled and T1 > self.t:
-                    st = self._compiled_substep(cur, end, T1 - self.t)
+                if self._compiled and T1 > self.t:  # (a uniform step's outputs come with it)
+                    st = self._compiled_substep(cur, end, T1 - self.t, out_times[sl] if (uniform and len(ks)) else None)
                 else:
+                    self._apply_jump()
                     offsets = np.round(out_times[sl] - self.t, 12) if (uniform and len(ks)) else None
                     st = self._substep(cur, end, offsets)
                 if len(ks) and uniform:
-                    out[sl] = self._dense_uniform(st, out_times[sl])
+                    out[sl] = self._dense_uniform(st, out_times[sl]) if st.outputs is None else st.outputs
                 else:
                     for k in ks:
                         out[k] = self._dense(st, out_times[k])
@@ -380,6 +384,7 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
                 if retry.size and T1 > self.t:
                     self._retry_in_halves(retry, T1, out, out_times, ks, sl, eps)
             else:
+                self._apply_jump()
                 self._substeps_to(T1, cur, out, out_times, ks, sl, eps)
             k_next = k_end
             self.t = T1

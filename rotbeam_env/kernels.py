@@ -27,6 +27,7 @@ from .kernels_model import (  # noqa: F401  (re-exported: the tests reach the pi
     AVAILABLE, FASTMATH, _gradient, _hessian, _jacobian, _jit, _norm, _norm_w, _point_strains, _rho, numba,
     sparse_strain_map,
 )
+from .kernels_dense import _dense_sample
 from .kernels_lu import _lu, _lu_solve
 from .kernels_propagator import _curvature_mode, _propagate_mode  # noqa: F401  (re-exported, as above)
 
@@ -48,18 +49,38 @@ def enabled() -> bool:
 
 
 # -- one uniform step of every sample -----------------------------------------------------------
+@_jit()
+def _jump_sample(bi, w0, a0, w1, a1, fA, fT, Ghat, eta, deta, r0, r_prev):
+    """Sample bi's jump of rho's hub terms from (psi', psi'') = (w0, a0) to (w1, a1), added to r0
+    and r_prev in place (`hub_jump`; the step applies a pending one first)."""
+    n = eta.shape[1]
+    dw2, da, dw = w1 ** 2 - w0 ** 2, a1 - a0, w1 - w0
+    for i in range(n):
+        y = dw2 * (fA[bi, i] + eta[bi, i]) - da * fT[bi, i]
+        for j in range(n):
+            y += Ghat[bi, i, j] * (0.5 * da * eta[bi, j] + dw * deta[bi, j])
+        r0[bi, i] += y
+        r_prev[bi, i] += y
+
+
 def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
           eta, deta, r0, r_prev, tau_prev, has_prev, shift, g1,
           omega, c, Eh, P0h, P2h, qh,
           fA, fT, Ghat, Phi, nonlinear, quartic, idx, C, consts, weights, per_sample,
           newton, failed, diverged, t_fail, LU, piv, J_ok,
           max_slope, max_rot, qn2, q_end,
-          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, flags, evals, nq_avg, lo, hi):
+          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, flags, evals, nq_avg,
+          jump, jw0, ja0, jw1, ja1, dense, W, Wk, offsets, h, P, vel, out, lo, hi):
     """Advance samples lo <= b < hi by tau from t0 (integrator.Stepper._substep with all samples on one
     step; see there for the method). State arrays are updated in place; r0 (a copy) becomes the
     step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n), flags (B, 2)
     (curvature term used, Newton needed) and counts (B, 2) (rho evaluations, Jacobians). nq_avg: 0,
     or the points per element when the membrane strain is averaged over each element (membrane.py).
+    `jump`: first add the pending jump of rho's hub terms from (jw0, ja0) to (jw1, ja1) (B,) to r0
+    and r_prev (`hub_jump`, deferred by set_law(continuous) into this call). `dense`: also write
+    the step's outputs at `offsets` (m,) into out (m, B, n_p) (kernels_dense._dense_sample with
+    the weights W, Wk, the step h, the modal probes P and their kinds vel), as the dense output
+    of a uniform step would; (otherwise those arguments are not read).
     Each sample reads and writes only its own rows, so threads may step disjoint ranges of one batch."""
     B, n = eta.shape
     k = shift.shape[1]
@@ -80,8 +101,11 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
     e1 = np.empty(n)
     d1 = np.empty(n)
     rs = np.empty(n)  # the predictor: rho extrapolated linearly
+    xe, xd, x = np.empty(k), np.empty(k), np.empty(4 * n)  # (the dense output's)
     for bi in range(lo, hi):
         sec = bi if per_sample else 0
+        if jump and not failed[bi]:
+            _jump_sample(bi, jw0[bi], ja0[bi], jw1[bi], ja1[bi], fA, fT, Ghat, eta, deta, r0, r_prev)
         mean_w2 = (w0[bi] ** 2 + w0[bi] * w1[bi] + w1[bi] ** 2) / 3.0
         for j in range(k):  # the low modes' stiffness carries this step's mean psi'^2 (g - 1)
             new = mean_w2 * g1[bi, j]
@@ -199,6 +223,9 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
             if big > too_far:  # a deflection of ten lengths: divergence
                 failed[bi] = diverged[bi] = True
                 t_fail[bi] = t0
+        if dense:  # (kappa is 0 where not curved: its weights add nothing there)
+            _dense_sample(bi, W, Wk, True, eta, deta, r0, r1_out, kappa_out, k_low_out, c, offsets, h, P, vel, out,
+                          pm, xe, xd, x)
 
 
 def _newton(bi, w, acc, be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C,
@@ -366,14 +393,6 @@ def step(*args):
 def hub_jump(w0, a0, w1, a1, fA, fT, Ghat, eta, deta, failed, r0, r_prev):
     """Add the jump of rho's hub terms from (psi', psi'') = (w0, a0) to (w1, a1) to r0 and r_prev
     in place (integrator.Stepper.set_law(continuous=True)); failed samples are left alone."""
-    B, n = eta.shape
-    for bi in range(B):
-        if failed[bi]:
-            continue
-        dw2, da, dw = w1[bi] ** 2 - w0[bi] ** 2, a1[bi] - a0[bi], w1[bi] - w0[bi]
-        for i in range(n):
-            y = dw2 * (fA[bi, i] + eta[bi, i]) - da * fT[bi, i]
-            for j in range(n):
-                y += Ghat[bi, i, j] * (0.5 * da * eta[bi, j] + dw * deta[bi, j])
-            r0[bi, i] += y
-            r_prev[bi, i] += y
+    for bi in range(eta.shape[0]):
+        if not failed[bi]:
+            _jump_sample(bi, w0[bi], a0[bi], w1[bi], a1[bi], fA, fT, Ghat, eta, deta, r0, r_prev)

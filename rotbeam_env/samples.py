@@ -15,6 +15,7 @@ class SampleReset:
         """Replace samples idx by new plants at rest (`system` of len(idx) samples; `model` their
         sections when the model varies per sample): the batch of a vector environment's resets."""
         idx = np.asarray(idx, int)
+        self._apply_jump()  # (the other samples' pending jump of the hub terms, with their state)
         for mine, new in zip(self.system, system):
             mine[idx] = new
         if model is not None:

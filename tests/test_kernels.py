@@ -198,6 +198,39 @@ def test_vector_env_with_per_sample_sections_equals_numpy(monkeypatch):
     np.testing.assert_allclose(o_new, o_ref, rtol=1e-5, atol=1e-6)
 
 
+def test_a_deferred_hub_jump_survives_resets_and_a_second_switch(monkeypatch):
+    """On the compiled path set_law(continuous) leaves its jump of the hub terms to the next step's
+    call. Resetting some samples, and switching the law twice, before that step must give the
+    numpy path's numbers, which add the jump at once (8 slender arms, per-sample sections)."""
+    from rotbeam_env import randomize
+    from rotbeam_env.plant import Plant
+
+    cfg = load_env_config("slew_flexible")
+
+    def run():
+        k_auto = simulate.model_from_config(cfg.plant).k_auto
+        rngs = [np.random.default_rng(s) for s in range(8)]
+        params = randomize.draw_each(cfg, k_auto, rngs, randomize.laws(cfg, k_auto))
+        plant = Plant(cfg, 8, params)
+        st = plant.stepper
+        accel = np.random.default_rng(2).uniform(-1.0, 1.0, (12, 8))
+        out = [plant.advance(a) for a in accel[:10]]
+        st.t = 0.0
+        st.set_law(plant._hold(np.zeros(8), plant.omega.copy(), accel[10]), continuous=True)
+        st.set_law(plant._hold(np.zeros(8), plant.omega.copy(), accel[11]), continuous=True)  # a second switch
+        idx = np.array([2, 5])
+        plant.reset(idx, randomize.draw_each(cfg, k_auto, [rngs[i] for i in idx], randomize.laws(cfg, k_auto)))
+        plant.omega[idx] = 0.0
+        out.append(st.advance(cfg.control.dt, plant._offsets))
+        out.append(plant.advance(accel[0]))
+        return np.array(out), plant.q()
+
+    (o_ref, q_ref), (o_new, q_new) = _both(monkeypatch, run)
+    assert np.abs(q_ref).max() > 0
+    assert rel_max(q_new, q_ref) < 1e-9
+    assert rel_max(o_new, o_ref) < 1e-9
+
+
 VARIANTS = {
     # id: (config file, overrides, law, t_end [s]): the model branches the kernels specialise on
     "cubic_strain": (None, ["beam.elements=5", "model.strain=cubic"], ("eq39", {"psi0": 1.5, "T0": 0.15}), 0.2),
