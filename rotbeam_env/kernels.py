@@ -324,21 +324,31 @@ if AVAILABLE:
     _ranges = numba.njit(cache=True, nogil=True, parallel=True)(_ranges)
 
 
+#: Spins of GNU OpenMP's idle worker before it sleeps (GOMP_SPINCOUNT, set while the runtime
+#: loads): about 2-4 ms here, which covers the env's numpy work between two batched steps
+#: (0.5 ms at 64 envs; GNU's default is 300000, and PASSIVE sleeps at once)
+SPIN_COUNT = 100000
+
+
 @contextlib.contextmanager
-def _passive_wait():
-    """OMP_WAIT_POLICY=PASSIVE while the OpenMP runtime loads, unless the user has set a wait
-    policy or a spin count: its idle worker then sleeps at once instead of spinning for about 7 ms
-    (GNU's default). On this VM a spinning worker drew CPU steal from the host and made sustained
-    batched stepping slower than the helper threads on busy minutes (`step`). The variable is
-    removed again afterwards: runtimes loaded later, and child processes, do not see it."""
+def _bounded_spin():
+    """GOMP_SPINCOUNT=SPIN_COUNT while the OpenMP runtime loads, unless the user has set a wait
+    policy or a spin count: its idle worker spins through the caller's work between two batched
+    steps, and sleeps once the stepping stops. A sleeping worker wakes late: an empty parallel
+    region after 0.5 ms of other work took 47 us woken from sleep against 6 us spinning, and the
+    woken worker's half of a 64-env step ran slower still (the step 0.91 ms against 0.62 back to
+    back, measured). The 64-env benchmark, alternate runs: passive 826x and 632x real time against
+    950x and 898x with this spin on the same minutes (and 963x against 1031-1152x on a quiet one).
+    The variable is removed again afterwards: runtimes loaded later, and child processes, do not
+    see it."""
     if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
         yield
         return
-    os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    os.environ["GOMP_SPINCOUNT"] = str(SPIN_COUNT)
     try:
         yield
     finally:
-        os.environ.pop("OMP_WAIT_POLICY", None)
+        os.environ.pop("GOMP_SPINCOUNT", None)
 
 
 def _omp_usable() -> bool:
@@ -356,14 +366,15 @@ def step(*args):
     of at least PARALLEL_MIN_BATCH called from the main thread, as one range of samples per core
     (the ranges share the arrays, nothing is sliced; each sample writes only its own rows).
 
-    The ranges run on numba's OpenMP threading layer where it loads, its idle worker waiting
-    passively (`_passive_wait`). Elsewhere (no OpenMP runtime; a child forked from a process that
-    used it) the main thread steps the first range and helper threads the others; a helper thread
-    needs the GIL at both ends of a step, and on this VM it woke 0.1-0.7 ms late each time.
-    Measured, 64 slender arms (SlewFlexible), alternate runs: on quiet minutes, with 0.7 ms of
-    other work between steps, serial 2.92 ms, helper threads 3.15 ms, OpenMP spinning 2.04 ms; in
-    sustained env runs on busy minutes, OpenMP spinning 190-308x real time (the host took the
-    spun time back as CPU steal), helper threads 213-385x, OpenMP passive 214-437x. A caller that
+    The ranges run on numba's OpenMP threading layer where it loads, its idle worker spinning for
+    a bounded time before it sleeps (`_bounded_spin`). Elsewhere (no OpenMP runtime; a child
+    forked from a process that used it) the main thread steps the first range and helper threads
+    the others; a helper thread needs the GIL at both ends of a step, and on this VM it woke
+    0.1-0.7 ms late each time. Measured (fifth session), 64 slender arms (SlewFlexible), alternate
+    runs: on quiet minutes, with 0.7 ms of other work between steps, serial 2.92 ms, helper threads
+    3.15 ms, OpenMP spinning 2.04 ms. (GNU's default spin, 300000, had drawn CPU steal on busy
+    minutes then; the bounded spin of the seventh session beat the passive wait on busy and quiet
+    minutes alike.) A caller that
     runs its own threads (simulate's chunks, a threaded dask worker) is left alone: its calls are
     serial. ROTBEAM_SHARING=pool|serial in the environment chooses a way (tests); GOMP_SPINCOUNT
     or OMP_WAIT_POLICY, if set, are left to GNU OpenMP."""
@@ -374,7 +385,7 @@ def step(*args):
         return step_serial(*args, 0, B)
     if SHARING != "pool" and _omp_usable():
         if _omp is None:  # the first launch loads the OpenMP runtime, which reads its settings then
-            with _passive_wait():
+            with _bounded_spin():
                 _ranges(args, _WORKERS)
             _omp = (os.getpid(), numba.threading_layer() == "omp")
         else:

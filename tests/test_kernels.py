@@ -283,23 +283,26 @@ def test_shared_out_batch_equals_serial_bit_for_bit(monkeypatch, sharing):
     np.testing.assert_array_equal(o_new, o_ref)
 
 
-def test_openmp_loads_with_a_passive_wait_unless_the_user_chose(monkeypatch):
-    """The OpenMP runtime reads its wait policy when it loads: PASSIVE then (no spinning worker),
-    removed afterwards; a policy or spin count the user set is left alone."""
+def test_openmp_loads_with_a_bounded_spin_unless_the_user_chose(monkeypatch):
+    """The OpenMP runtime reads its wait settings when it loads: GOMP_SPINCOUNT = SPIN_COUNT then
+    (a worker that spins through the env's work between steps, then sleeps), removed afterwards;
+    a policy or spin count the user set is left alone."""
     import os
 
     for name in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT"):
         monkeypatch.delenv(name, raising=False)
-    with kernels._passive_wait():
-        assert os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
-    assert "OMP_WAIT_POLICY" not in os.environ
-    monkeypatch.setenv("GOMP_SPINCOUNT", "300000")
-    with kernels._passive_wait():
+    with kernels._bounded_spin():
+        assert os.environ["GOMP_SPINCOUNT"] == str(kernels.SPIN_COUNT)
         assert "OMP_WAIT_POLICY" not in os.environ
-    monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
-    with kernels._passive_wait():
-        assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
-    assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
+    assert "GOMP_SPINCOUNT" not in os.environ
+    monkeypatch.setenv("OMP_WAIT_POLICY", "PASSIVE")
+    with kernels._bounded_spin():
+        assert "GOMP_SPINCOUNT" not in os.environ
+    monkeypatch.delenv("OMP_WAIT_POLICY")
+    monkeypatch.setenv("GOMP_SPINCOUNT", "300000")
+    with kernels._bounded_spin():
+        assert os.environ["GOMP_SPINCOUNT"] == "300000"
+    assert os.environ["GOMP_SPINCOUNT"] == "300000"
 
 
 @pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
