@@ -163,13 +163,9 @@ class RotbeamEnv(gym.Env):
         return obs, float(reward[0]), bool(terminated[0]), False, self._info()
 
     def _info(self) -> dict:
-        info = self.core.info(copy=False)  # (1,) arrays, float or bool
-        values = np.concatenate(list(info.values())).tolist()  # one conversion for all (bools become 0.0 / 1.0)
-        out = dict(zip(info, values))
-        for k, v in info.items():
-            if v.dtype == bool:
-                out[k] = bool(out[k])
-        return out
+        # (1,) arrays, float or bool: item() gives the Python float or bool of each (one call each,
+        # against a concatenation, its list and a pass over the bools: 64 -> 30 us a step)
+        return {k: v.item() for k, v in self.core.info(copy=False).items()}
 
     def metrics(self) -> dict[str, float]:
         """The episode's reward-independent metrics so far (product.md)."""

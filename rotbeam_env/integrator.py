@@ -380,8 +380,9 @@ class Stepper(StepPropagators, SampleReset, StepRetry, Tracking, DenseOutput, Ch
                 else:
                     for k in ks:
                         out[k] = self._dense(st, out_times[k])
-                retry = np.flatnonzero(self.failed & ~failed & ~self.diverged & ~diverged)
-                if retry.size and T1 > self.t:
+                # (no sample failed: nothing to retry, the common case, without the four operations)
+                retry = np.flatnonzero(self.failed & ~failed & ~self.diverged & ~diverged) if self.failed.any() else ()
+                if len(retry) and T1 > self.t:
                     self._retry_in_halves(retry, T1, out, out_times, ks, sl, eps)
             else:
                 self._apply_jump()
