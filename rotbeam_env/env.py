@@ -35,9 +35,9 @@ def check_action(action, batch: int | None, space: spaces.Box) -> np.ndarray:
     want = space.shape if batch is None else (batch,) + space.shape
     if a.shape != want and not (batch is None and a.shape == ()) and not (batch is not None and a.shape == (batch,)):
         raise ValueError(f"action has shape {a.shape}: expected {want} (the normalised hub acceleration)")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"action = {a.tolist()} is not admissible: must be finite numbers in [-1, 1]")
-    return np.clip(a.reshape(-1), -1.0, 1.0)
+    return np.minimum(np.maximum(a.reshape(-1), -1.0), 1.0)  # (np.clip's dispatch costs as much again)
 
 
 class RotbeamEnv(gym.Env):
