@@ -96,8 +96,7 @@ class CompiledStep:
         r0 = self._r0.copy()
         eta1, deta1, r1, kappa = np.empty((B, n)), np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
         k_low = np.empty((B, self.k))
-        flags = np.empty((B, 2), bool)  # curved, went to Newton
-        counts = np.zeros((B, 2), np.int64)  # rho evaluations, Jacobians
+        tally = np.zeros((B, 4), np.int64)  # rho evaluations, Jacobians, curved, went to Newton
         jump = self._jump is not None
         jw0, ja0, jw1, ja1 = self._jump if jump else _NO_JUMP
         self._jump = None
@@ -114,17 +113,20 @@ class CompiledStep:
             d["nonlinear"], d["quartic"], d["idx"], d["C"], d["consts"], d["weights"], d["per_sample"],
             self.newton, self.failed, self.diverged, self.t_fail, self._LU, self._piv, self._LU_ok,
             st.max_slope, st.max_rotation, st.q_norm2_integral, self._q_end,
-            eta1, deta1, r1, k_low, kappa, flags, counts, d["nq_avg"],
+            eta1, deta1, r1, k_low, kappa, tally, d["nq_avg"],
             jump, jw0, ja0, jw1, ja1, times is not None, W, Wk, offsets_array, self.h, self._P, self._vel, outputs,
         )
         kernels.step(*args)
         self.eta, self.deta, self._r0 = eta1, deta1, r1
         self._low_dense = None
-        st.evaluations += int(counts[:, 0].max())  # as the batched numpy path counts them
-        st.jacobians += int(counts[:, 1].sum())
-        st.newton_samples += int(flags[:, 1].sum())
+        # the statistics from one reduction (after the parallel call each numpy call costs several us);
+        # the evaluations as the batched numpy path counts them, the most of any sample
+        _, jacobians, curved, newton = tally.sum(0).tolist()
+        st.evaluations += int(tally[:, 0].max())
+        st.jacobians += jacobians
+        st.newton_samples += newton
         st.substeps += 1
-        return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if flags[:, 0].any() else None,
+        return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if curved else None,
                     outputs if times is not None else None)
 
     def _defer_jump(self, w0, a0, w1, a1) -> None:

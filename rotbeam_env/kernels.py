@@ -69,12 +69,13 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
           fA, fT, Ghat, Phi, nonlinear, quartic, idx, C, consts, weights, per_sample,
           newton, failed, diverged, t_fail, LU, piv, J_ok,
           max_slope, max_rot, qn2, q_end,
-          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, flags, evals, nq_avg,
+          eta1_out, deta1_out, r1_out, k_low_out, kappa_out, tally, nq_avg,
           jump, jw0, ja0, jw1, ja1, dense, W, Wk, offsets, h, P, vel, out, lo, hi):
     """Advance samples lo <= b < hi by tau from t0 (integrator.Stepper._substep with all samples on one
     step; see there for the method). State arrays are updated in place; r0 (a copy) becomes the
-    step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n), flags (B, 2)
-    (curvature term used, Newton needed) and counts (B, 2) (rho evaluations, Jacobians). nq_avg: 0,
+    step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n) and tally (B, 4), zero
+    on entry: rho evaluations, Jacobians, curvature term used, Newton needed (one integer array,
+    which one reduction sums: the caller's statistics). nq_avg: 0,
     or the points per element when the membrane strain is averaged over each element (membrane.py).
     `jump`: first add the pending jump of rho's hub terms from (jw0, ja0) to (jw1, ja1) (B,) to r0
     and r_prev (`hub_jump`, deferred by set_law(continuous) into this call). `dense`: also write
@@ -115,7 +116,7 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
             shift[bi, j] = new
             k_low_out[bi, j] = omega[bi, j] ** 2 + new
         curved = has_prev[bi] and abs(tau - tau_prev[bi]) <= 1e-12 * max(tau, 1e-300)
-        flags[bi, 0] = curved
+        tally[bi, 2] = curved
         slope = tau / tau_prev[bi] if has_prev[bi] else 0.0
         for i in range(n):
             if i < k:
@@ -168,18 +169,18 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
                     converged = True
                     break
                 err_prev = err
-        flags[bi, 1] = not converged
+        tally[bi, 3] = not converged
         newton[bi] = not converged
         if not converged:
             ok, used, jacs = _newton(bi, w1[bi], a1[bi], be, bd, We, Wd, rs, r1, omega, fA, fT, Ghat, Phi, shift,
                                nonlinear, quartic, idx, C, consts, weights, nq_avg, sec, LU, piv, J_ok, rtol,
                                max_newton, r, q, f, s, g, e1, d1)
             ne += used
-            evals[bi, 1] = jacs
+            tally[bi, 1] = jacs
             if not ok and not failed[bi]:
                 failed[bi] = True
                 t_fail[bi] = t0
-        evals[bi, 0] = ne
+        tally[bi, 0] = ne
         finite = True
         for i in range(n):
             e1[i] = be[i] + We[i] * r1[i]
