@@ -9,7 +9,9 @@ For each id (or --env ID):
   (d) one environment on the numpy path (ROTBEAM_KERNEL=numpy): the ratio (a) / (d) is what the
       compiled step (rotbeam_env.kernels) buys.
 "(b) kernel" is the share of (b)'s wall time spent in the compiled step (rotbeam_env.kernels.step,
-timed in one more run); the rest is the env's numpy side and the resets.
+timed in one more run); the rest is the env's numpy side and the resets. "(b) steal" is the share
+of the machine's CPU time the hypervisor took during (b) (/proc/stat): on a shared VM it is what
+makes the batched figure vary by 2x from minute to minute.
 --sharing: (b) again with the batch shared out by helper threads instead of OpenMP
 (kernels.SHARING = "pool"), alternately, and the ratio (the OpenMP sharing's gain).
 Episodes that end are reset inside the timed loop (as in training). Real-time factor = simulated
@@ -34,6 +36,27 @@ from rotbeam_env.registration import ENVS
 
 N_BATCH, SCALE = 64, 0.3
 TARGETS = {"rotbeam_env/SlewFlexible-v0": (50.0, 1000.0)}  # (one env, 64 batched aggregate) real-time factors
+
+
+def cpu_jiffies():
+    """(all, steal) CPU time of the machine so far, in clock ticks (Linux /proc/stat), or None.
+
+    Steal is the time the hypervisor ran something else on this VM's vCPUs; a batched step needs
+    both vCPUs at once, so its real-time factor falls with it. Printed with (b) so that a reader
+    can tell a busy host from a slow program."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return sum(v[:8]), (v[7] if len(v) > 7 else 0)
+
+
+def steal_share(before, after) -> float:
+    """The share of the machine's CPU time taken as steal between two cpu_jiffies() (NaN: unknown)."""
+    if before is None or after is None or after[0] <= before[0]:
+        return float("nan")
+    return (after[1] - before[1]) / (after[0] - before[0])
 
 
 def median_wall(fn, repeats):
@@ -88,7 +111,9 @@ def bench_batched(env_id, steps, repeats, rng):
         for a in actions:
             envs.step(a)  # NEXT_STEP autoreset: ended episodes reset inside step
 
+    j0 = cpu_jiffies()
     wall = median_wall(run, repeats)
+    steal = steal_share(j0, cpu_jiffies())
     # one more run with the compiled step timed inside: its share of the batched step
     spent = [0.0]
     real = kernels.step
@@ -107,7 +132,7 @@ def bench_batched(env_id, steps, repeats, rng):
         kernels.step = real
     dt = envs.unwrapped.config.control.dt
     envs.close()
-    return N_BATCH * steps / wall, N_BATCH * steps * dt / wall, share
+    return N_BATCH * steps / wall, N_BATCH * steps * dt / wall, share, steal
 
 
 def bench_loop(env_id, steps, repeats, rng):
@@ -149,18 +174,18 @@ def main():
           f"(a) {args.steps} steps, (b) {N_BATCH} envs x {args.steps} steps, (c) {N_BATCH} single envs x {loop_steps} steps, "
           f"medians of {args.repeats}")
     head = (f"{'env':30s} {'dt[s]':>6s} {'(a) steps/s':>12s} {'(a) RT':>8s} {'(b) steps/s':>12s} {'(b) RT agg':>11s} "
-            f"{'(b) kernel':>10s} {'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}")
+            f"{'(b) kernel':>10s} {'(b) steal':>9s} {'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}")
     print(head)
     print("-" * len(head))
     rows = []
     for env_id in ids:
         rng = np.random.default_rng(0)
         sa, rta, dt = bench_single(env_id, args.steps, args.repeats, rng)
-        sb, rtb, share = bench_batched(env_id, args.steps, args.repeats, rng)
+        sb, rtb, share, steal = bench_batched(env_id, args.steps, args.repeats, rng)
         sc, rtc = bench_loop(env_id, loop_steps, args.repeats, rng)
         sd, rtd, _ = bench_single(env_id, loop_steps * 2, args.repeats, rng, path="numpy")
-        rows.append((env_id, rta, rtb))
-        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {share:10.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
+        rows.append((env_id, rta, rtb, steal))
+        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {share:10.0%} {steal:9.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
               f"{rtd:7.1f} {sa / sd:8.1f}", flush=True)
     if args.sharing:
         print(f"\n(b) by how the batch is shared out, alternately, {args.repeats} runs each (aggregate real-time factors):")
@@ -174,11 +199,12 @@ def main():
             a, p = statistics.median(got["auto"]), statistics.median(got["pool"])
             print(f"{env_id:30s} OpenMP {a:7.0f}x  helper threads {p:7.0f}x  ratio {a / p:5.2f}", flush=True)
     print()
-    for env_id, rta, rtb in rows:
+    for env_id, rta, rtb, steal in rows:
         if env_id in TARGETS:
             ta, tb = TARGETS[env_id]
             print(f"targets on {env_id}: one env >= {ta:g}x real time: {rta:.1f}x ({'met' if rta >= ta else 'NOT met'}); "
-                  f"{N_BATCH} batched envs >= {tb:g}x aggregate: {rtb:.0f}x ({'met' if rtb >= tb else 'NOT met'})")
+                  f"{N_BATCH} batched envs >= {tb:g}x aggregate: {rtb:.0f}x ({'met' if rtb >= tb else 'NOT met'})"
+                  + (f"; the host took {steal:.0%} of the CPU as steal during (b)" if steal > 0.02 else ""))
 
 
 if __name__ == "__main__":

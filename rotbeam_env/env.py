@@ -164,7 +164,7 @@ class RotbeamEnv(gym.Env):
 
     def _info(self) -> dict:
         # (1,) arrays, float or bool: item() gives the Python float or bool of each (one call each,
-        # against a concatenation, its list and a pass over the bools: 64 -> 30 us a step)
+        # against a concatenation, its list and a pass over the bools: about 25 us less a step)
         return {k: v.item() for k, v in self.core.info(copy=False).items()}
 
     def metrics(self) -> dict[str, float]:

@@ -73,10 +73,10 @@ def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
           jump, jw0, ja0, jw1, ja1, dense, W, Wk, offsets, h, P, vel, out, lo, hi):
     """Advance samples lo <= b < hi by tau from t0 (integrator.Stepper._substep with all samples on one
     step; see there for the method). State arrays are updated in place; r0 (a copy) becomes the
-    step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n) and tally (B, 4), zero
-    on entry: rho evaluations, Jacobians, curvature term used, Newton needed (one integer array,
-    which one reduction sums: the caller's statistics). nq_avg: 0,
-    or the points per element when the membrane strain is averaged over each element (membrane.py).
+    step's shifted start value; outputs: the new state, r1, k_low (B, k), kappa (B, n) and tally
+    (B, 4), zero on entry: rho evaluations, Jacobians, curvature term used, Newton needed (one
+    integer array, which one reduction sums: the caller's statistics). nq_avg: 0, or the points
+    per element when the membrane strain is averaged over each element (membrane.py).
     `jump`: first add the pending jump of rho's hub terms from (jw0, ja0) to (jw1, ja1) (B,) to r0
     and r_prev (`hub_jump`, deferred by set_law(continuous) into this call). `dense`: also write
     the step's outputs at `offsets` (m,) into out (m, B, n_p) (kernels_dense._dense_sample with
@@ -339,7 +339,8 @@ def _bounded_spin():
     region after 0.5 ms of other work took 47 us woken from sleep against 6 us spinning, and the
     woken worker's half of a 64-env step ran slower still (the step 0.91 ms against 0.62 back to
     back, measured). The 64-env benchmark, alternate runs: passive 826x and 632x real time against
-    950x and 898x with this spin on the same minutes (and 963x against 1031-1152x on a quiet one).
+    950x and 898x with this spin on the same minutes (on a quiet stretch, 963x against 1031-1152x
+    for spin counts of 30000 to 3000000).
     The variable is removed again afterwards: runtimes loaded later, and child processes, do not
     see it."""
     if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
@@ -375,10 +376,9 @@ def step(*args):
     runs: on quiet minutes, with 0.7 ms of other work between steps, serial 2.92 ms, helper threads
     3.15 ms, OpenMP spinning 2.04 ms. (GNU's default spin, 300000, had drawn CPU steal on busy
     minutes then; the bounded spin of the seventh session beat the passive wait on busy and quiet
-    minutes alike.) A caller that
-    runs its own threads (simulate's chunks, a threaded dask worker) is left alone: its calls are
-    serial. ROTBEAM_SHARING=pool|serial in the environment chooses a way (tests); GOMP_SPINCOUNT
-    or OMP_WAIT_POLICY, if set, are left to GNU OpenMP."""
+    minutes alike.) A caller that runs its own threads (simulate's chunks, a threaded dask
+    worker) is left alone: its calls are serial. ROTBEAM_SHARING=pool|serial in the environment
+    chooses a way (tests); GOMP_SPINCOUNT or OMP_WAIT_POLICY, if set, are left to GNU OpenMP."""
     global _pool, _omp
     B = args[9].shape[0]
     if (B < PARALLEL_MIN_BATCH or _WORKERS < 2 or SHARING == "serial"
