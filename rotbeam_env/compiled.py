@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from . import kernels, kernels_dense
+from . import kernels, kernels_dense, kernels_model
 from .dense import Step
 
 _NOTICE_GIVEN = False  # the first-compilation notice is printed once per process
@@ -146,8 +146,8 @@ class CompiledStep:
         """rho(t+) - rho(t-) of the hub terms added to rho and its past value (set_law(continuous))."""
         d = self._kernel_data()
         # in place: the last Step's r1 (this r0) has served its dense output already
-        kernels.hub_jump(w0, a0, w1, a1, d["fA"], d["fT"], d["Ghat"], self.eta, self.deta, self.failed, self._r0,
-                         self._r_prev)
+        kernels_model.hub_jump(w0, a0, w1, a1, d["fA"], d["fT"], d["Ghat"], self.eta, self.deta, self.failed,
+                               self._r0, self._r_prev)
 
     def _offsets_of(self, times: np.ndarray, t0: float) -> tuple[tuple, np.ndarray]:
         """The offsets of output instants in a step from t0, as a tuple (the weights' cache key) and

@@ -24,8 +24,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from .kernels_model import (  # noqa: F401  (re-exported: the tests reach the pieces through kernels)
-    AVAILABLE, FASTMATH, _gradient, _hessian, _jacobian, _jit, _norm, _norm_w, _point_strains, _rho, numba,
-    sparse_strain_map,
+    AVAILABLE, FASTMATH, _gradient, _hessian, _jacobian, _jit, _jump_sample, _norm, _norm_w, _point_strains, _rho,
+    numba, sparse_strain_map,
 )
 from .kernels_dense import _dense_sample
 from .kernels_lu import _lu, _lu_solve
@@ -49,20 +49,6 @@ def enabled() -> bool:
 
 
 # -- one uniform step of every sample -----------------------------------------------------------
-@_jit()
-def _jump_sample(bi, w0, a0, w1, a1, fA, fT, Ghat, eta, deta, r0, r_prev):
-    """Sample bi's jump of rho's hub terms from (psi', psi'') = (w0, a0) to (w1, a1), added to r0
-    and r_prev in place (`hub_jump`; the step applies a pending one first)."""
-    n = eta.shape[1]
-    dw2, da, dw = w1 ** 2 - w0 ** 2, a1 - a0, w1 - w0
-    for i in range(n):
-        y = dw2 * (fA[bi, i] + eta[bi, i]) - da * fT[bi, i]
-        for j in range(n):
-            y += Ghat[bi, i, j] * (0.5 * da * eta[bi, j] + dw * deta[bi, j])
-        r0[bi, i] += y
-        r_prev[bi, i] += y
-
-
 def _step(tau, t0, w0, w1, a1, rtol, max_fp, max_newton, too_far,
           eta, deta, r0, r_prev, tau_prev, has_prev, shift, g1,
           omega, c, Eh, P0h, P2h, qh,
@@ -399,12 +385,3 @@ def step(*args):
     step_serial(*args, cuts[0], cuts[1])
     for f in helpers:
         f.result()
-
-
-@_jit()
-def hub_jump(w0, a0, w1, a1, fA, fT, Ghat, eta, deta, failed, r0, r_prev):
-    """Add the jump of rho's hub terms from (psi', psi'') = (w0, a0) to (w1, a1) to r0 and r_prev
-    in place (integrator.Stepper.set_law(continuous=True)); failed samples are left alone."""
-    for bi in range(eta.shape[0]):
-        if not failed[bi]:
-            _jump_sample(bi, w0[bi], a0[bi], w1[bi], a1[bi], fA, fT, Ghat, eta, deta, r0, r_prev)

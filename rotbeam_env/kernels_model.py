@@ -1,5 +1,6 @@
-"""Compiled pieces of the model for `kernels` (numba): per-sample rho, the Newton Jacobian as LU
-factors, the strain energy at a point (the propagator of one mode: `kernels_propagator`).
+"""Compiled pieces of the model for `kernels` (numba): per-sample rho and the jump of its hub terms
+at a law switch, the Newton Jacobian, the strain energy at a point (the propagator of one mode:
+`kernels_propagator`; the LU factors: `kernels_lu`).
 
 Each function mirrors a numpy reference named in its docstring (tests/test_kernels.py compares
 them). Shapes as in `kernels`: B samples, n modes, P quadrature points, m dofs per point row.
@@ -242,6 +243,30 @@ def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, id
                 r[i] -= row[i] * fj
     for i in range(shift.shape[1]):
         r[i] += shift[bi, i] * eta[i]
+
+
+# -- the jump of rho's hub terms at a law switch (integrator.Stepper.set_law(continuous)) ---------
+@_jit()
+def _jump_sample(bi, w0, a0, w1, a1, fA, fT, Ghat, eta, deta, r0, r_prev):
+    """Sample bi's jump of rho's hub terms from (psi', psi'') = (w0, a0) to (w1, a1), added to r0
+    and r_prev in place (`hub_jump`; the step applies a pending one first)."""
+    n = eta.shape[1]
+    dw2, da, dw = w1 ** 2 - w0 ** 2, a1 - a0, w1 - w0
+    for i in range(n):
+        y = dw2 * (fA[bi, i] + eta[bi, i]) - da * fT[bi, i]
+        for j in range(n):
+            y += Ghat[bi, i, j] * (0.5 * da * eta[bi, j] + dw * deta[bi, j])
+        r0[bi, i] += y
+        r_prev[bi, i] += y
+
+
+@_jit()
+def hub_jump(w0, a0, w1, a1, fA, fT, Ghat, eta, deta, failed, r0, r_prev):
+    """Add the jump of rho's hub terms from (psi', psi'') = (w0, a0) to (w1, a1) to r0 and r_prev
+    in place (integrator.Stepper.set_law(continuous=True)); failed samples are left alone."""
+    for bi in range(eta.shape[0]):
+        if not failed[bi]:
+            _jump_sample(bi, w0[bi], a0[bi], w1[bi], a1[bi], fA, fT, Ghat, eta, deta, r0, r_prev)
 
 
 @_jit(inline=True)
