@@ -3,7 +3,7 @@
 Reduced model (continuous time)
 -------------------------------
 The NOMINAL plant of an env config: the non-rotating modes of the beam at the mean springs and
-clamping angle (rotbeam_env.integrator.modal_system, the same basis as the environment's
+clamping angle (rotbeam_env.solver.stepper.modal_system, the same basis as the environment's
 integrator), of which the first `n_modes` bending modes are kept. The hub angle psi is a double
 integrator of the held hub acceleration u, and u excites the modes through the tangential load
 of Eq. 28 (rho contains -psi'' Phi^T f_T):
@@ -58,7 +58,7 @@ samples. It is therefore the choice here. Measurement model y = C z + v:
 
     angle   = psi (from angle_error: psi = psi* - angle_error psi_s),   rate = psi',
     tip_v   = sum_i Phi_tip,i eta_i,   tip_v_dot = sum_i Phi_tip,i eta_i',
-    root_strain = sum_i (row_root . Phi[:, i]) eta_i   (rotbeam_env.plant.root_strain_row),
+    root_strain = sum_i (row_root . Phi[:, i]) eta_i   (rotbeam_env.envs.plant.root_strain_row),
 
 with R = diag(std^2) from disturbance.noise (in each signal's physical units), floored at
 `noise_floor` of the scale (a positive definite R when the noise is off; it also stands for the
@@ -88,8 +88,8 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from rotbeam_env.core import MEASURED
-from rotbeam_env.env_config import EnvConfig, load_env_config
+from rotbeam_env.envs.core import MEASURED
+from rotbeam_env.envs.config import EnvConfig, load_env_config
 from rotbeam_env.laws import make_law
 
 from .policies import RulePolicy
@@ -160,9 +160,9 @@ def zoh(F: np.ndarray, G: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
 
 def reduced_model(config: EnvConfig, n_modes: int = 2) -> ReducedModel:
     """The reduced modal model of the nominal plant of `config` (module docstring)."""
-    from rotbeam_env import randomize
-    from rotbeam_env.integrator import modal_system
-    from rotbeam_env.plant import root_strain_row
+    from rotbeam_env.envs import randomize
+    from rotbeam_env.solver.stepper import modal_system
+    from rotbeam_env.envs.plant import root_strain_row
     from rotbeam_env.simulate import model_from_config
 
     model = model_from_config(config.plant)
@@ -224,8 +224,8 @@ class LQRPolicy(RulePolicy):
         self.Q, self.R = lqr_weights(rm, s_psi, s_rate, s_v, s_u)
         self.K, self.P = dlqr(rm.A, rm.B, self.Q, self.R)
         self.fade = None if fade is None else (float(fade[0]), float(fade[1]))
-        # the observation's scales (rotbeam_env.core.Core._scales)
-        from rotbeam_env.plant import fibre_distance
+        # the observation's scales (rotbeam_env.envs.core.Core._scales)
+        from rotbeam_env.envs.plant import fibre_distance
 
         L = config.plant.beam.length
         v_s = 0.01 * L

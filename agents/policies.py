@@ -6,7 +6,7 @@ observation and has the Stable-Baselines3 signature
 one observation (obs_size,) gives an action (1,), a batch (N, obs_size) gives (N, 1); float32
 in [-1, 1]. Policies: see POLICIES and `make_policy`.
 
-Decoding the observation (rotbeam_env.core.MEASURED). Sensor noise is only ever added to the
+Decoding the observation (rotbeam_env.envs.core.MEASURED). Sensor noise is only ever added to the
 measured signals, never to time_left (index 2), the target (6) or T0 (7), so a rule policy
 recovers the task and the time exactly (up to float32 rounding):
 ``T0 = obs[7] T_s``, ``psi* = obs[6] psi_s``, ``t = T0 - obs[2] T_s`` (snapped to the control grid),
@@ -32,8 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rotbeam_env.core import FULL_MODES, MEASURED
-from rotbeam_env.env_config import EnvConfig, load_env_config
+from rotbeam_env.envs.core import FULL_MODES, MEASURED
+from rotbeam_env.envs.config import EnvConfig, load_env_config
 from rotbeam_env.laws import Law, make_law
 
 from .shaping import UNSHAPED, make_shaper, nominal_first_mode, shaped_bangbang
@@ -45,7 +45,7 @@ _TIME_LEFT, _TARGET, _T0 = MEASURED.index("time_left"), MEASURED.index("target")
 
 
 def task_scales(cfg: EnvConfig) -> tuple[float, float]:
-    """(psi_s [rad], T_s [s]) of the observation, as rotbeam_env.core.Core._scales computes them."""
+    """(psi_s [rad], T_s [s]) of the observation, as rotbeam_env.envs.core.Core._scales computes them."""
     if cfg.task.kind == "eq38":
         return 4.0 * cfg.mean("task.A"), 4.0
     return cfg.mean("task.psi0"), cfg.mean("task.T0")
@@ -91,7 +91,7 @@ class RulePolicy:
         single = obs.ndim == 1
         if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_size:
             raise ValueError(f"observation has shape {obs.shape}: expected ({self.obs_size},) or (N, {self.obs_size}) "
-                             f"(the {self.config.observation} observation of rotbeam_env.core.MEASURED)")
+                             f"(the {self.config.observation} observation of rotbeam_env.envs.core.MEASURED)")
         obs = obs.reshape(-1, self.obs_size)
         if obs.shape[0] == 0:
             raise ValueError("observation batch is empty: expected (N, obs_size) with N >= 1")

@@ -26,7 +26,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from rotbeam_env.vector_env import RotbeamVectorEnv
+from rotbeam_env.envs.vector_env import RotbeamVectorEnv
 
 #: Keys of the SAME_STEP info dict that are not per-environment scalars.
 _AUTORESET_KEYS = ("final_obs", "_final_obs", "final_info", "_final_info")

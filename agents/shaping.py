@@ -132,8 +132,8 @@ def nominal_first_mode(cfg) -> tuple[float, float]:
     """(omega_1 [rad/s], zeta_1) of the nominal plant of an EnvConfig: the first non-rotating mode
     at the mean springs and clamping angle (the same omega_1 as the environment's Core), and the
     Rayleigh damping ratio matched at that mode (plant.damping.zeta[0])."""
-    from rotbeam_env import randomize
-    from rotbeam_env.integrator import modal_system
+    from rotbeam_env.envs import randomize
+    from rotbeam_env.solver.stepper import modal_system
     from rotbeam_env.simulate import model_from_config
 
     model = model_from_config(cfg.plant)

@@ -24,11 +24,12 @@ import numpy as np
 import yaml
 
 from rotbeam_env.atomic import atomic_write
-from rotbeam_env.env_config import load_env_config
-from rotbeam_env.registration import ENVS
+from rotbeam_env.envs.config import load_env_config
+from rotbeam_env.envs.registration import ENVS
+from rotbeam_env.resources import config_path
 
 ALGOS = ("ppo", "sac")
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "agents"
+CONFIG_DIR = config_path("agents")
 #: Keys of the rl-zoo3 layout that are not algorithm constructor arguments.
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs", "policy_kwargs",
             "frame_stack", "callback", "vec_env_wrapper")

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from rotbeam_env.env_config import EnvConfig
+from rotbeam_env.envs.config import EnvConfig
 
 from .policies import make_policy
 from .residual import composite_action
@@ -68,7 +68,7 @@ def load_policy(path: str | Path, config: EnvConfig) -> TrainedPolicy:
         model = Algo.load(str(model_file), device="cpu")
     except Exception as exc:  # a zip that SB3 cannot read: say which file
         raise PolicyLoadError(f"policy {str(model_file)!r} cannot be loaded as a {algo.upper()} model: {exc}") from None
-    from rotbeam_env.core import Core
+    from rotbeam_env.envs.core import Core
 
     obs_size = Core(config, 1).obs_size
     if model.observation_space.shape != (obs_size,) or model.action_space.shape != (1,):

@@ -19,7 +19,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from rotbeam_env.env_config import load_env_config  # noqa: E402
+from rotbeam_env.envs.config import load_env_config  # noqa: E402
 from rotbeam_env.evaluate import evaluate  # noqa: E402
 
 ENV = "rotbeam_env/SlewFlexible-v0"

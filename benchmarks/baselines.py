@@ -16,7 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from rotbeam_env.evaluate import evaluate  # noqa: E402
-from rotbeam_env.registration import ENVS  # noqa: E402
+from rotbeam_env.envs.registration import ENVS  # noqa: E402
 
 POLICIES = {
     "rotbeam_env/Eq38-v0": ["eq38"],  # lqr tracks the slew (cycloidal) reference

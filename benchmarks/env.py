@@ -7,8 +7,8 @@ For each id (or --env ID):
   (c) 64 single environments (gym.make) stepped one after the other in this process, fewer steps:
       the ratio (b) / (c) is what batching buys per environment step;
   (d) one environment on the numpy path (ROTBEAM_KERNEL=numpy): the ratio (a) / (d) is what the
-      compiled step (rotbeam_env.kernels) buys.
-"(b) kernel" is the share of (b)'s wall time spent in the compiled step (rotbeam_env.kernels.step,
+      compiled step (rotbeam_env.solver.compiled.step) buys.
+"(b) kernel" is the share of (b)'s wall time spent in the compiled step (rotbeam_env.solver.compiled.step.step,
 timed in one more run); the rest is the env's numpy side and the resets. "(b) steal" is the share
 of the machine's CPU time the hypervisor took during (b) (/proc/stat): on a shared VM it is what
 makes the batched figure vary by 2x from minute to minute.
@@ -31,8 +31,8 @@ import gymnasium as gym
 import numpy as np
 
 import rotbeam_env  # noqa: F401  (registers the ids)
-from rotbeam_env import kernels
-from rotbeam_env.registration import ENVS
+from rotbeam_env.solver.compiled import step as kernels
+from rotbeam_env.envs.registration import ENVS
 
 N_BATCH, SCALE = 64, 0.3
 TARGETS = {"rotbeam_env/SlewFlexible-v0": (50.0, 1000.0)}  # (one env, 64 batched aggregate) real-time factors

@@ -20,10 +20,10 @@ import warnings
 import numpy as np
 import yaml
 
-from rotbeam_env.env_config import ENV_CONFIG_DIR, load_env_config
+from rotbeam_env.envs.config import ENV_CONFIG_DIR, load_env_config
 from rotbeam_env.evaluate import evaluate
-from rotbeam_env.registration import ENVS
-from rotbeam_env.vector_env import RotbeamVectorEnv
+from rotbeam_env.envs.registration import ENVS
+from rotbeam_env.envs.vector_env import RotbeamVectorEnv
 
 ENV = "rotbeam_env/SlewFlexible-v0"
 METRICS = ("peak_tip_deflection", "residual_rms", "residual_peak", "peak_root_strain")

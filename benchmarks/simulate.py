@@ -5,7 +5,7 @@
    model (k_v, k_theta gamma; alpha, A uniform; dispersion 0.05; seeded);
 3. scipy solve_ivp Radau (rtol 1e-4, analytic Jacobian) on the same equations (`reference`);
 4. this integrator, one sample, on the numpy path (ROTBEAM_KERNEL=numpy): what the compiled
-   step (rotbeam_env.kernels) buys.
+   step (rotbeam_env.solver.compiled.step) buys.
 Accuracy: max |tip_v - ref| / max |ref| against a tight Radau run (rtol 1e-8).
 Prints wall times (medians of repeats), real-time factors and ratios. Run:
     python benchmarks/simulate.py [--repeats 3] [--skip-tight]

@@ -14,7 +14,7 @@ import time
 from rotbeam_env.config import load_config
 from rotbeam_env.laws import make_law
 from rotbeam_env.reference import radau
-from rotbeam_env.study import load_study, run_study
+from rotbeam_env.uq.study import load_study, run_study
 
 import numpy as np
 

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write
-from .config import ConfigError, load_config
+from rotbeam_env.atomic import atomic_write
+from rotbeam_env.config import ConfigError, load_config
 
 
 class UsageError(ValueError):
@@ -41,8 +41,8 @@ DEFAULT_LAW_PARAMS = {"eq38": {"A": 5.0}, "eq39": {"psi0": 2.0, "T0": 2.0}, "cyc
 
 
 def cmd_modes(args) -> int:
-    from .modal import rotating_frequencies
-    from .simulate import model_from_config, springs
+    from rotbeam_env.fem.modal import rotating_frequencies
+    from rotbeam_env.simulate import model_from_config, springs
 
     cfg = load_config(args.config, args.overrides)
     if args.count < 1:
@@ -65,8 +65,8 @@ def cmd_modes(args) -> int:
 
 
 def cmd_simulate(args) -> int:
-    from .laws import LAWS, make_law
-    from .simulate import ValidityWarning, simulate
+    from rotbeam_env.laws import LAWS, make_law
+    from rotbeam_env.simulate import ValidityWarning, simulate
 
     cfg = load_config(args.config, args.overrides)
     if args.law not in LAWS:
@@ -94,7 +94,7 @@ def cmd_simulate(args) -> int:
                                                  psi=sim.psi[:, 0], psi_dot=sim.psi_dot[:, 0], psi_ddot=sim.psi_ddot[:, 0],
                                                  meta=np.array(meta)))
     if args.plot:
-        from .plots import tip_history
+        from rotbeam_env.plots import tip_history
 
         atomic_write(args.plot, lambda f: tip_history(sim, title=f"{args.law} {params}").savefig(f, dpi=120, format="png"))
     if args.json:
@@ -109,8 +109,8 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_campbell(args) -> int:
-    from .modal import rotating_frequencies
-    from .simulate import model_from_config, springs
+    from rotbeam_env.fem.modal import rotating_frequencies
+    from rotbeam_env.simulate import model_from_config, springs
 
     cfg = load_config(args.config, args.overrides)
     if not (np.isfinite(args.omega_max) and args.omega_max > 0):
@@ -128,7 +128,7 @@ def cmd_campbell(args) -> int:
     if args.data:
         atomic_write(args.data, lambda f: f.write(json.dumps(data).encode()))
     if args.out:
-        from .plots import campbell
+        from rotbeam_env.plots import campbell
 
         atomic_write(args.out, lambda f: campbell(speeds, freqs, kinds).savefig(f, dpi=120, format="png"))
     if args.json:
@@ -143,7 +143,7 @@ def cmd_campbell(args) -> int:
 
 
 def cmd_study(args) -> int:
-    from .study import list_studies, load_study, run_study
+    from rotbeam_env.uq.study import list_studies, load_study, run_study
 
     if args.list:
         for name, desc in list_studies():
@@ -173,8 +173,8 @@ def cmd_study(args) -> int:
 
 
 def cmd_sensitivity(args) -> int:
-    from .sensitivity import one_at_a_time, study_sensitivity
-    from .study import load_study
+    from rotbeam_env.uq.sensitivity import one_at_a_time, study_sensitivity
+    from rotbeam_env.uq.study import load_study
 
     spec = load_study(args.study)
     if args.samples < 2:
@@ -203,7 +203,7 @@ def cmd_sensitivity(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .study import report
+    from rotbeam_env.uq.study import report
 
     for p in report(args.dir):
         print(f"wrote {p}")
@@ -211,8 +211,8 @@ def cmd_report(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from .evaluate import evaluate, resolve_env, resolve_policy
-    from .registration import ENVS
+    from rotbeam_env.evaluate import evaluate, resolve_env, resolve_policy
+    from rotbeam_env.envs.registration import ENVS
 
     if args.env not in ENVS:
         raise UsageError(f"--env {args.env!r} is unknown; registered ids: {', '.join(ENVS)}")
@@ -242,7 +242,7 @@ def cmd_train(args) -> int:
         from agents.train import TrainingError, load_hyperparams, train
     except ImportError as err:
         raise UsageError(f"training needs the RL extra: pip install 'rotbeam-env[rl]' (torch first: pip install torch) ({err})") from None
-    from .registration import ENVS
+    from rotbeam_env.envs.registration import ENVS
 
     if args.env not in ENVS:
         raise UsageError(f"--env {args.env!r} is unknown; registered ids: {', '.join(ENVS)}")

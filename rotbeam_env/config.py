@@ -86,7 +86,7 @@ _count = _number(">= 1", lambda x: x >= 1, integer=True)
 
 def _material(key: str, value: Any) -> str | Mapping[str, float]:
     """A library name (kept as given) or a ply mapping (kept as read-only floats), checked by get_material."""
-    from .materials import Ply, get_material  # imported here: the ply library lives in its own module
+    from rotbeam_env.section.materials import Ply, get_material  # imported here: the ply library lives in its own module
 
     try:
         ply = get_material(value, key=key)
@@ -377,14 +377,14 @@ def load_config(path: str | Path | None = None, overrides: Sequence[str] = ()) -
 
 
 def section_properties(cfg: Config | SectionConfig, batch: Mapping[str, np.ndarray] | None = None):
-    """SectionProperties (rotbeam_env.section) of the configured box or direct section (physics.md §3).
+    """SectionProperties (rotbeam_env.section.constants) of the configured box or direct section (physics.md §3).
 
     batch: per-sample values of numeric section keys, {"section.KEY" or "section.material.KEY":
     array (S,)}, which replace the configured ones: then one SectionProperties of arrays (S,),
     the S sections computed together (as S configs with those values would give them; each value
     checked with a message naming the key and the sample)."""
-    from . import section as sec  # imported here so the configuration does not depend on the section code
-    from .materials import get_material
+    from rotbeam_env.section import constants as sec  # imported here so the configuration does not depend on the section code
+    from rotbeam_env.section.materials import get_material
 
     part = cfg.section if isinstance(cfg, Config) else cfg
     values = {k: _plain(getattr(part, k)) for k in _keys(type(part))}

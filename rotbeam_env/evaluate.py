@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .core import METRICS
-from .env_config import EnvConfig
-from .registration import ENVS
+from rotbeam_env.envs.core import METRICS
+from rotbeam_env.envs.config import EnvConfig
+from rotbeam_env.envs.registration import ENVS
 
 #: Units of the metrics (core.Core.metrics).
 UNITS = {"final_angle_error": "rad", "final_rate_error": "rad/s", "residual_rms": "m", "residual_peak": "m",
@@ -41,7 +41,7 @@ class EvaluationError(ValueError):
 # -- inputs ------------------------------------------------------------------------------------------
 def resolve_env(env_id_or_config: str | EnvConfig) -> tuple[str, EnvConfig]:
     """(label, EnvConfig) from a registered id (rotbeam_env/...-v0) or an EnvConfig."""
-    from .env_config import load_env_config
+    from rotbeam_env.envs.config import load_env_config
 
     if isinstance(env_id_or_config, EnvConfig):
         return "custom EnvConfig", env_id_or_config
@@ -200,7 +200,7 @@ class EvaluationResult:
 
     def save(self, out_dir: str | Path) -> list[Path]:
         """Write metrics.json, episodes.npz and tip_bands.png into out_dir (atomically); return the paths."""
-        from .atomic import atomic_write
+        from rotbeam_env.atomic import atomic_write
 
         out = Path(out_dir)
         paths = [out / "metrics.json", out / "episodes.npz", out / "tip_bands.png"]
@@ -224,7 +224,7 @@ class EvaluationResult:
 
 def tip_bands(res: EvaluationResult):
     """Tip displacement [mm] across the non-diverged episodes: mean, 5-95 % band, mean T0."""
-    from .plots import plt
+    from rotbeam_env.plots import plt
 
     fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
     ok = ~res.diverged
@@ -287,7 +287,7 @@ def evaluate(env_id_or_config: str | EnvConfig, policy, episodes: int, seed: int
 
     Episode i has seed seed + i whatever the batch size. progress: a tqdm bar over the batches
     (default: when stderr is a terminal)."""
-    from .vector_env import RotbeamVectorEnv
+    from rotbeam_env.envs.vector_env import RotbeamVectorEnv
 
     episodes = _count("episodes", episodes)
     batch = _count("batch", batch)

@@ -23,9 +23,9 @@ import numpy as np
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from .model import centrifugal_load, internal_force, stiffness, tangent, tangential_load
-from .modal import rayleigh_coefficients
-from .simulate import model_from_config, springs
+from rotbeam_env.fem.model import centrifugal_load, internal_force, stiffness, tangent, tangential_load
+from rotbeam_env.fem.modal import rayleigh_coefficients
+from rotbeam_env.simulate import model_from_config, springs
 
 
 def radau(config, law, t_end: float, t_eval, *, k_v=None, k_theta=None, alpha=None,

@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .config import Config, section_properties
-from . import kernels
-from .integrator import Stepper, modal_system
-from .laws import make_law
-from .model import BeamModel, build_model
+from rotbeam_env.config import Config, section_properties
+from rotbeam_env.solver.compiled import step as kernels
+from rotbeam_env.solver.stepper import Stepper, modal_system
+from rotbeam_env.laws import make_law
+from rotbeam_env.fem.model import BeamModel, build_model
 
 #: Largest section rotation / slope [rad] inside the validated range. Near 1 % tip deflection
 #: the moderate-rotation kinematics agree with a geometrically exact code (physics.md §5); a
@@ -40,7 +40,7 @@ def model_from_config(config: Config, sections=None) -> BeamModel:
     hub = config.hub
     rigid = hub.k_v == "rigid" or hub.k_theta == "rigid"
     if rigid and not (hub.k_v == "rigid" and hub.k_theta == "rigid"):
-        from .config import ConfigError
+        from rotbeam_env.config import ConfigError
 
         raise ConfigError("hub.k_v and hub.k_theta must both be 'rigid' or neither (a rigid hub removes v(0) and theta(0))")
     return build_model(

@@ -6,8 +6,8 @@ import math
 import pytest
 
 from rotbeam_env.config import load_config, section_properties
-from rotbeam_env.model import build_model
-from rotbeam_env.section import direct_section
+from rotbeam_env.fem.model import build_model
+from rotbeam_env.section.constants import direct_section
 
 # ------------------------------------------------ finite-element helpers (test_element, test_model, test_frequencies)
 # Every expected value in those modules is a closed form or an independent computation done in the tests

@@ -229,7 +229,7 @@ def test_section_properties_of_a_batch_equal_one_overridden_config_per_sample():
     import numpy as np
 
     from rotbeam_env.config import section_properties
-    from rotbeam_env.env_config import load_env_config, plant_override
+    from rotbeam_env.envs.config import load_env_config, plant_override
 
     plant = load_env_config("slew_flexible").plant
     rng = np.random.default_rng(8)

@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from rotbeam_env import assembly, element
-from rotbeam_env.assembly import THETA, U, V
+from rotbeam_env.fem import assembly
+
+from rotbeam_env.fem import element
+from rotbeam_env.fem.assembly import THETA, U, V
 
 from conftest import EB, PAPER
 

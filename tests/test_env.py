@@ -10,14 +10,14 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import rotbeam_env
-from rotbeam_env.core import MEASURED
-from rotbeam_env.env_config import ConfigError, load_env_config
+from rotbeam_env.envs.core import MEASURED
+from rotbeam_env.envs.config import ConfigError, load_env_config
 
 FLEX = "rotbeam_env/SlewFlexible-v0"
 QUIET = {"disturbance": {"noise": {}, "impulse_probability": 0.0}}
 
 
-@pytest.mark.parametrize("env_id", sorted(rotbeam_env.registration.ENVS))
+@pytest.mark.parametrize("env_id", sorted(rotbeam_env.envs.registration.ENVS))
 def test_check_env(env_id):
     env = gym.make(env_id)
     check_env(env.unwrapped, skip_render_check=True)
@@ -237,7 +237,7 @@ def test_bad_vector_arguments():
 
 def test_env_config_round_trip():
     cfg = load_env_config("slew_flexible")
-    from rotbeam_env.env_config import EnvConfig
+    from rotbeam_env.envs.config import EnvConfig
 
     assert EnvConfig.from_dict(cfg.to_dict()) == cfg
 
@@ -249,7 +249,7 @@ def test_flexible_arm_solve_tolerance_is_small_against_its_step_error():
     and against 5 ms substeps (the step's error)."""
     import dataclasses
 
-    from rotbeam_env.vector_env import RotbeamVectorEnv
+    from rotbeam_env.envs.vector_env import RotbeamVectorEnv
 
     base = load_env_config("slew_flexible", QUIET)
     assert base.plant.integrator.rtol == 1e-4

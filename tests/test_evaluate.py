@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from rotbeam_env.cli import main
-from rotbeam_env.core import METRICS
-from rotbeam_env.env_config import load_env_config
+from rotbeam_env.envs.core import METRICS
+from rotbeam_env.envs.config import load_env_config
 from rotbeam_env.evaluate import EvaluationError, evaluate, mean_ci
 
 ENV = "rotbeam_env/SlewFlexible-v0"

@@ -15,11 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rotbeam_env import reference, simulate
+from rotbeam_env import reference
+
+from rotbeam_env import simulate
 from rotbeam_env.config import load_config
-from rotbeam_env.integrator import Stepper, modal_system
+from rotbeam_env.solver.stepper import Stepper, modal_system
 from rotbeam_env.laws import make_law
-from rotbeam_env.model import centrifugal_load, internal_force, nonlinear_energy, stiffness
+from rotbeam_env.fem.model import centrifugal_load, internal_force, nonlinear_energy, stiffness
 from rotbeam_env.simulate import VALID_SLOPE, ValidityWarning
 
 KANE = Path(__file__).resolve().parents[1] / "configs" / "kane.yaml"
@@ -377,7 +379,7 @@ def test_second_order_on_a_slender_beam_with_rayleigh_damping():
     1.3e-2, 6.5e-3 at 20, 10, 5 ms against Radau). The observed order must be about 2."""
     import warnings
 
-    from rotbeam_env.env_config import load_env_config
+    from rotbeam_env.envs.config import load_env_config
     from rotbeam_env.simulate import simulate
 
     base = load_env_config("slew_flexible").plant

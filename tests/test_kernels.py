@@ -14,12 +14,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from rotbeam_env import kernels, simulate
+from rotbeam_env.solver.compiled import step as kernels
+
+from rotbeam_env import simulate
 from rotbeam_env.config import load_config
-from rotbeam_env.env_config import load_env_config
+from rotbeam_env.envs.config import load_env_config
 from rotbeam_env.laws import make_law
-from rotbeam_env.propagator import propagate_stiffness
-from rotbeam_env.strain_energy import Constants, gradient, hessian
+from rotbeam_env.solver.propagator import propagate_stiffness
+from rotbeam_env.fem.strain_energy import Constants, gradient, hessian
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
 KANE = Path(__file__).resolve().parents[1] / "configs" / "kane.yaml"
@@ -55,21 +57,23 @@ def test_lu_of_a_singular_matrix_gives_nan():
 def test_changed_kernel_source_clears_the_cached_machine_code(tmp_path):
     """numba tracks only a function's own file: the guard drops every kernel cache file when any
     kernel source changes, and keeps them while none does."""
-    from rotbeam_env.kernels_model import KERNEL_SOURCES, _guard_cache
+    from rotbeam_env.solver.compiled.jit import KERNEL_SOURCES, guard_cache
 
     for name in KERNEL_SOURCES:
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_text(f"# {name}\n")
-    cache = tmp_path / "__pycache__"
-    _guard_cache(tmp_path)
-    stale = [cache / "kernels._step-1.py311.nbi", cache / "kernels_model._rho-2.py311.1.nbc"]
+    guard_cache(tmp_path)
+    stale = [tmp_path / "solver/compiled/__pycache__/step._step-1.py311.nbi",
+             tmp_path / "envs/__pycache__/kernels.observe-2.py311.1.nbc"]
     for f in stale:
+        f.parent.mkdir(parents=True, exist_ok=True)
         f.write_bytes(b"machine code")
-    _guard_cache(tmp_path)  # sources unchanged: kept
+    guard_cache(tmp_path)  # sources unchanged: kept
     assert all(f.exists() for f in stale)
-    (tmp_path / "kernels_model.py").write_text("# a changed helper\n")
-    _guard_cache(tmp_path)
+    (tmp_path / "solver/compiled/model.py").write_text("# a changed helper\n")
+    guard_cache(tmp_path)
     assert not any(f.exists() for f in stale)
-    assert (cache / "rotbeam_kernels.fingerprint").exists()
+    assert (tmp_path / "__pycache__" / "rotbeam_kernels.fingerprint").exists()
 
 
 @pytest.mark.parametrize("quartic", [True, False])
@@ -202,8 +206,8 @@ def test_a_deferred_hub_jump_survives_resets_and_a_second_switch(monkeypatch):
     """On the compiled path set_law(continuous) leaves its jump of the hub terms to the next step's
     call. Resetting some samples, and switching the law twice, before that step must give the
     numpy path's numbers, which add the jump at once (8 slender arms, per-sample sections)."""
-    from rotbeam_env import randomize
-    from rotbeam_env.plant import Plant
+    from rotbeam_env.envs import randomize
+    from rotbeam_env.envs.plant import Plant
 
     cfg = load_env_config("slew_flexible")
 
@@ -351,7 +355,7 @@ def test_observations_equal_numpy_bit_for_bit(mode):
     episodes and a subset (as an autoreset asks), with sensor noise, in both observation modes."""
     import copy
 
-    from rotbeam_env.core import Core
+    from rotbeam_env.envs.core import Core
 
     cfg = load_env_config("slew_flexible", {"observation": mode})
     core = Core(cfg, 5)

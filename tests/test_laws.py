@@ -315,7 +315,7 @@ def test_hold_law_is_the_constant_acceleration_polynomial():
 def test_chained_hold_intervals_reproduce_eq38_in_the_integrator():
     """Eq. 38 as three zero-order-hold intervals (set_law(continuous=True) at t = 2, 4) equals the eq38 law run directly."""
     from rotbeam_env.config import load_config
-    from rotbeam_env.integrator import Stepper, modal_system
+    from rotbeam_env.solver.stepper import Stepper, modal_system
     from rotbeam_env.laws import make_law
     from rotbeam_env.simulate import model_from_config, probes, springs, step_size
 

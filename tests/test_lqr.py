@@ -9,8 +9,8 @@ from scipy.integrate import solve_ivp
 import rotbeam_env  # noqa: F401  (registers the environments)
 from agents.lqr import make_lqr, reduced_model
 from agents.policies import make_policy
-from rotbeam_env import randomize
-from rotbeam_env.env_config import load_env_config
+from rotbeam_env.envs import randomize
+from rotbeam_env.envs.config import load_env_config
 from rotbeam_env.laws import make_law
 
 ENV = "rotbeam_env/SlewFlexible-v0"

@@ -9,7 +9,7 @@ import pytest
 from rotbeam_env import simulate
 from rotbeam_env.config import ConfigError, load_config
 from rotbeam_env.laws import make_law
-from rotbeam_env.model import build_model, internal_force, nonlinear_energy, stiffness, tangent
+from rotbeam_env.fem.model import build_model, internal_force, nonlinear_energy, stiffness, tangent
 
 from conftest import EB, PAPER
 from test_model import dof_scales, random_state

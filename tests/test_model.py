@@ -7,10 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from rotbeam_env import assembly, element
-from rotbeam_env.assembly import THETA, U, V
+from rotbeam_env.fem import assembly
+
+from rotbeam_env.fem import element
+from rotbeam_env.fem.assembly import THETA, U, V
 from rotbeam_env.config import load_config, section_properties
-from rotbeam_env.model import (
+from rotbeam_env.fem.model import (
     build_model,
     centrifugal_load,
     internal_force,

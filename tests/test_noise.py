@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from rotbeam_env.core import Core
-from rotbeam_env.env_config import load_env_config
-from rotbeam_env.noise import NoiseBlocks
-from rotbeam_env.vector_env import RotbeamVectorEnv
+from rotbeam_env.envs.core import Core
+from rotbeam_env.envs.config import load_env_config
+from rotbeam_env.envs.noise import NoiseBlocks
+from rotbeam_env.envs.vector_env import RotbeamVectorEnv
 
 
 def test_blocks_reproduce_one_by_one_draws_with_other_draws_between():

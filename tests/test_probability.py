@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import special, stats
 
-from rotbeam_env.probability import DELTA_MAX, ProbabilityModel, RandomVariable
+from rotbeam_env.uq.probability import DELTA_MAX, ProbabilityModel, RandomVariable
 
 SPEC = {
     "V1": {"mean": 9.216e10, "delta": 0.05},

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from rotbeam_env.propagator import propagate
+from rotbeam_env.solver.propagator import propagate
 
 # propagator.propagate returns as P2 the response to the ramp forcing s, int exp(A(tau-s)) s e2 ds (= tau P0 - P2
 # of its docstring), while Stepper uses the documented P2: the step weights w0 = P2/tau (of rho(t0)) and

@@ -10,8 +10,9 @@ import pytest
 from PIL import Image
 
 import rotbeam_env  # noqa: F401  (registers the environments)
-from rotbeam_env import assembly, render
-from rotbeam_env.render import BEAM_COLOR, MAGNIFY, Renderer
+from rotbeam_env.fem import assembly
+from rotbeam_env.envs import render
+from rotbeam_env.envs.render import BEAM_COLOR, MAGNIFY, Renderer
 
 ENV_ID = "rotbeam_env/SlewFlexible-v0"
 

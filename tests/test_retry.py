@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import yaml
 
-from rotbeam_env import kernels
-from rotbeam_env.env_config import ENV_CONFIG_DIR, load_env_config
-from rotbeam_env.vector_env import RotbeamVectorEnv
+from rotbeam_env.solver.compiled import step as kernels
+from rotbeam_env.envs.config import ENV_CONFIG_DIR, load_env_config
+from rotbeam_env.envs.vector_env import RotbeamVectorEnv
 
 
 def aggressive_episodes(monkeypatch, kernel: str, dt: float | None = None, rtol: float | None = None):

@@ -13,8 +13,8 @@ from stable_baselines3.common.env_checker import check_env  # noqa: E402
 from stable_baselines3.common.vec_env import VecEnv  # noqa: E402
 
 from agents.sb3 import RotbeamSB3VecEnv, make_sb3_env  # noqa: E402
-from rotbeam_env.registration import ENVS  # noqa: E402
-from rotbeam_env.vector_env import RotbeamVectorEnv  # noqa: E402
+from rotbeam_env.envs.registration import ENVS  # noqa: E402
+from rotbeam_env.envs.vector_env import RotbeamVectorEnv  # noqa: E402
 
 FAST = "rotbeam_env/SlewFlexible-v0"
 N, STEPS, SEED = 3, 5, 11

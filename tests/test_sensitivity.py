@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from rotbeam_env.sensitivity import QOIS, one_at_a_time, sobol_indices, study_sensitivity
-from rotbeam_env.study import load_study
+from rotbeam_env.uq.sensitivity import QOIS, one_at_a_time, sobol_indices, study_sensitivity
+from rotbeam_env.uq.study import load_study
 
 ISHIGAMI_S1 = (0.3139, 0.4424, 0.0)
 ISHIGAMI_ST = (0.5576, 0.4424, 0.2437)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from rotbeam_env.statistics import convergence, mean_std, norm2_integral, quantile_band
+from rotbeam_env.uq.statistics import convergence, mean_std, norm2_integral, quantile_band
 
 
 def test_mean_std():

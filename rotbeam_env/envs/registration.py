@@ -1,0 +1,16 @@
+"""The registered environment ids, their config presets (configs/envs/) and time limits."""
+from __future__ import annotations
+
+#: Gymnasium id -> preset name (configs/envs/NAME.yaml).
+ENVS = {
+    "rotbeam_env/Eq38-v0": "eq38",
+    "rotbeam_env/Slew-v0": "slew",
+    "rotbeam_env/SlewFlexible-v0": "slew_flexible",
+}
+
+
+def max_episode_steps(preset: str) -> int:
+    """Control intervals of an episode: the longest manoeuvre plus the settling window."""
+    from rotbeam_env.envs.config import load_env_config
+
+    return load_env_config(preset).max_episode_steps
