@@ -13,6 +13,6 @@ control:
   max_accel: 10.0     # [rad/s^2]: A reaches 5.43
 settle: 1.0           # [s]
 observation: measured
-reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0, final: 0.0}
+reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0, final: 0.0, termination: none}
 disturbance: {noise: {}, impulse_probability: 0.0, impulse: 0.0}
 limits: {valid_deflection: 0.01, max_deflection: 0.1, observation_bound: 100.0}

@@ -14,7 +14,7 @@ control:
   max_accel: 8.0      # hub acceleration at action 1 [rad/s^2] (Eq. 39 peaks at 9/16 pi^2 psi0/T0^2 = 3.4 here)
 settle: 1.0           # settling window after T0 [s]
 observation: measured
-reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0, final: 0.0}
+reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0, final: 0.0, termination: none}
 disturbance:
   noise: {}           # e.g. {tip_v: 0.01}: std relative to each signal's scale
   impulse_probability: 0.0

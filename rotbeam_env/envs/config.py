@@ -26,6 +26,7 @@ TASK_KEYS = ("task.A", "task.psi0", "task.T0")
 SECTION_PREFIX = "section."
 TASK_KINDS = ("eq38", "slew")
 OBSERVATION_MODES = ("measured", "full")
+TERMINATION_RULES = ("bound", "none")
 NOISE_SIGNALS = ("angle_error", "rate", "tip_v", "tip_v_dot", "root_strain")
 DELTA_MAX = 1.0 / math.sqrt(3.0)  # uniform support stays on one side of 0; Soize's gamma bound
 
@@ -125,10 +126,18 @@ class RewardConfig:
     effort: float = 0.01  # action^2
     divergence: float = 100.0  # once, when the episode is terminated by divergence
     final: float = 0.0  # (angle error^2 + rate^2), scaled, once at the episode's last interval
+    # what a diverged episode is charged besides `divergence`: "bound", a bound on every cost the
+    # episode could still have accrued (rewards.termination_bound), so that ending an episode by
+    # divergence never pays; "none", nothing (the v0 environments' rule)
+    termination: str = "bound"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, _positive(f"reward.{f.name}", getattr(self, f.name), zero=True))
+            if f.name != "termination":
+                object.__setattr__(self, f.name, _positive(f"reward.{f.name}", getattr(self, f.name), zero=True))
+        if self.termination not in TERMINATION_RULES:
+            raise ConfigError(f"reward.termination = {self.termination!r} is not admissible: must be one of "
+                              f"{', '.join(TERMINATION_RULES)}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -160,6 +160,15 @@ class Core:
             action=action, after=self.t > self.T0 + 1e-9, diverged=newly,
             last=self.t >= self._t_last,
         )
+        if cfg.reward.termination == "bound" and newly.any():
+            i = np.flatnonzero(newly)
+            steps_left = np.rint((self._t_last + 1e-9 - self.t[i]) / dt).astype(int)
+            a = cfg.control.max_accel
+            r[i] -= rewards.termination_bound(
+                cfg.reward, dt / self.T_s, dt=dt, steps_left=steps_left, t=self.t[i], T0=self.T0[i],
+                angle_error=(self.target[i] - self.plant.psi[i]) / self.psi_s, rate_=self.plant.omega[i] / self.rate_s,
+                accel=(a / self.psi_s, a / self.rate_s), vibration_max=(self._max_v / self.v_s) ** 2,
+            )
         return r, newly
 
     def _interval_end(self, rec: np.ndarray, failed_before: np.ndarray) -> np.ndarray:
