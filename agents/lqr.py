@@ -88,13 +88,13 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from rotbeam_env.envs.core import MEASURED
 from rotbeam_env.envs.config import EnvConfig, load_env_config
 from rotbeam_env.laws import make_law
 
-from .policies import RulePolicy
+from .rule import RulePolicy
+from .shaping import nominal_first_mode
 
-_IDX = {k: MEASURED.index(k) for k in MEASURED}
+#: The signals the filter can use, in the rows of ReducedModel.measurement_matrix; an env observes some of them
 _SIGNALS = ("angle_error", "rate", "tip_v", "tip_v_dot", "root_strain")
 
 
@@ -161,9 +161,9 @@ def zoh(F: np.ndarray, G: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
 def reduced_model(config: EnvConfig, n_modes: int = 2) -> ReducedModel:
     """The reduced modal model of the nominal plant of `config` (module docstring)."""
     from rotbeam_env.envs import randomize
-    from rotbeam_env.solver.stepper import modal_system
     from rotbeam_env.envs.plant import root_strain_row
     from rotbeam_env.simulate import model_from_config
+    from rotbeam_env.solver.stepper import modal_system
 
     model = model_from_config(config.plant)
     m = randomize.means(config, model.k_auto)
@@ -230,20 +230,24 @@ class LQRPolicy(RulePolicy):
         L = config.plant.beam.length
         v_s = 0.01 * L
         rate_s = 2.0 * self.psi_s / self.T_s
-        from .shaping import nominal_first_mode
-
         w1 = nominal_first_mode(config)[0]
         eps_s = 3.0 * v_s / L**2 * fibre_distance(config.plant)
-        self.scales = np.array([self.psi_s, rate_s, v_s, v_s * w1, eps_s])  # per _SIGNALS
+        # the signals this env observes (observation.signals), in the order of _SIGNALS
+        self.used = [n for n in _SIGNALS if n in self.columns]
+        if "last_action" not in self.columns or not {"angle_error", "rate"} <= set(self.used):
+            raise ValueError(f"policy {self.name!r} needs angle_error, rate and last_action in observation.signals, "
+                             f"got {list(config.signals)}")
+        self.rows = rows = [_SIGNALS.index(n) for n in self.used]
+        self.scales = np.array([self.psi_s, rate_s, v_s, v_s * w1, eps_s])[rows]  # per self.used
         noise = config.disturbance.noise
-        std = np.array([max(float(noise.get(n, 0.0)), noise_floor) for n in _SIGNALS]) * self.scales
+        std = np.array([max(float(noise.get(n, 0.0)), noise_floor) for n in self.used]) * self.scales
         self.Rv = np.diag(std**2)
         k = rm.k
         Gw = np.zeros((rm.nz, 1 + k))
         Gw[1, 0] = process_hub
         Gw[2 + k:, 1:] = np.eye(k) * process_modal
         self.Qw = Gw @ Gw.T
-        C = rm.measurement_matrix()
+        C = rm.measurement_matrix()[rows]
         self.C = C
         Pp = scipy.linalg.solve_discrete_are(rm.A.T, C.T, self.Qw, self.Rv)
         self.P_filter = Pp
@@ -265,8 +269,8 @@ class LQRPolicy(RulePolicy):
 
     # -- measurements ----------------------------------------------------------------------------
     def measurements(self, obs: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """y (N, 5) in physical units: psi, psi', tip_v, tip_v_dot, root strain."""
-        y = obs[:, [_IDX[n] for n in _SIGNALS]] * self.scales
+        """y (N, m) in physical units: psi, psi' and those of tip_v, tip_v_dot, root strain observed (self.used)."""
+        y = obs[:, [self.columns[n] for n in self.used]] * self.scales
         y[:, 0] = target - y[:, 0]  # angle_error = (psi* - psi) / psi_s
         return y
 
@@ -284,7 +288,7 @@ class LQRPolicy(RulePolicy):
                 raise ValueError(f"state has {z.shape[0]} rows for {N} observations")
             start = np.zeros(N, bool) if episode_start is None else np.broadcast_to(np.asarray(episode_start, bool).reshape(-1), (N,))
         # predict with the action applied over the last interval (obs last_action, noise-free)
-        u_prev = obs[:, _IDX["last_action"]] * self.max_accel
+        u_prev = obs[:, self.columns["last_action"]] * self.max_accel
         m = self.model
         z_pred = z @ m.A.T + u_prev[:, None] * m.B[:, 0]
         z_pred = np.where(start[:, None], 0.0, z_pred)  # an episode starts at rest

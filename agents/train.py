@@ -13,7 +13,6 @@ exact algo, env id, env config, hyperparameters, seed, residual base), checkpoin
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import re
 import time

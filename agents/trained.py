@@ -4,11 +4,17 @@
 vecnormalize.pkl, run.yaml) or the model.zip inside one, checks that the model's spaces match the
 environment's, and returns an object with the SB3 `predict` signature that evaluates exactly
 what was trained: normalise the observation with the saved statistics (frozen), ask the model
-(deterministic), add the correction to the base policy's action if the run was residual.
+(deterministic), add the correction to the base policy's action if the run was residual. Its
+`trained_on` is the env id that run.yaml records (`env`, id and version), so that an evaluation
+on another id can warn (rotbeam_env.policy_registry.check_trained_on).
+
+The policies shipped in agents/trained_policies/ are registered by name (entry points of the
+group rotbeam_env.policies, pyproject.toml): `slew_flexible_ppo` below.
 """
 from __future__ import annotations
 
 import pickle
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +31,13 @@ class PolicyLoadError(ValueError):
 
 
 class TrainedPolicy:
-    def __init__(self, model, obs_rms, clip_obs: float, epsilon: float, residual: dict | None, config: EnvConfig):
+    """A trained SB3 model with its frozen observation statistics and residual base; `trained_on`:
+    the env id of its training run (None when the run folder does not record it)."""
+
+    def __init__(self, model, obs_rms, clip_obs: float, epsilon: float, residual: dict | None, config: EnvConfig,
+                 trained_on: str | None = None):
         self.model, self.obs_rms, self.clip_obs, self.epsilon = model, obs_rms, clip_obs, epsilon
+        self.trained_on = trained_on
         self.residual = residual
         self.base = make_policy(residual.get("base", "zv"), config) if residual else None
         self.scale = float(residual.get("scale", 0.2)) if residual else 0.0
@@ -51,6 +62,7 @@ class TrainedPolicy:
 
 
 def load_policy(path: str | Path, config: EnvConfig) -> TrainedPolicy:
+    """The trained policy of a run folder (or its model.zip) for the environment `config` (module docstring)."""
     from stable_baselines3 import PPO, SAC
 
     p = Path(path)
@@ -81,4 +93,14 @@ def load_policy(path: str | Path, config: EnvConfig) -> TrainedPolicy:
             vn = pickle.load(f)  # a VecNormalize without its venv (SB3 pickles it so)
         if getattr(vn, "norm_obs", False):
             obs_rms, clip_obs, eps = vn.obs_rms, float(vn.clip_obs), float(vn.epsilon)
-    return TrainedPolicy(model, obs_rms, clip_obs, eps, (run or {}).get("residual"), config)
+    return TrainedPolicy(model, obs_rms, clip_obs, eps, (run or {}).get("residual"), config, (run or {}).get("env"))
+
+
+def shipped(name: str) -> Path:
+    """The folder of the shipped run `name` (agents/trained_policies/NAME, package data of agents)."""
+    return Path(str(resources.files("agents"))) / "trained_policies" / name
+
+
+def slew_flexible_ppo(config: EnvConfig) -> TrainedPolicy:
+    """Residual PPO on the LQR baseline, trained on rotbeam_env/SlewFlexible-v0 (shipped)."""
+    return load_policy(shipped("slew_flexible_ppo"), config)

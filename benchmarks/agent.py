@@ -2,7 +2,7 @@
 
     python benchmarks/agent.py [--policy agents/trained_policies/slew_flexible_ppo] [--episodes 400] [--out results/agent]
 
-Prints Markdown tables (README, "Agents"): every metric per policy with 95 % intervals, the residual
+Prints Markdown tables (docs/agents.md): every metric per policy with 95 % intervals, the residual
 RMS ratio to the best of Eq. 39, cycloidal and ZVD, and the same on an environment whose random
 parameters have twice their dispersions (out of the training distribution). Writes a plot of the
 tip response bands, learned against the best of those baselines.
@@ -23,7 +23,7 @@ from rotbeam_env.envs.config import load_env_config  # noqa: E402
 from rotbeam_env.evaluate import evaluate  # noqa: E402
 
 ENV = "rotbeam_env/SlewFlexible-v0"
-BASELINES = ("eq39", "cycloidal", "zvd")  # the comparison set
+BASELINES = ("eq39", "cycloidal", "zvd")  # the comparison set of docs/agents.md
 EXTRA = ("zv", "lqr")
 
 

@@ -1,4 +1,4 @@
-"""Every baseline policy on every registered env: the product.md metrics as a Markdown table (README).
+"""Every baseline policy on every registered env: the reward-independent metrics as a Markdown table (docs/environments.md).
 
     python benchmarks/baselines.py [--episodes 64] [--seed 2000000] [--policy PATH ...] [--env ID ...]
 
@@ -15,8 +15,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from rotbeam_env.evaluate import evaluate  # noqa: E402
 from rotbeam_env.envs.registration import ENVS  # noqa: E402
+from rotbeam_env.evaluate import evaluate  # noqa: E402
 
 POLICIES = {
     "rotbeam_env/Eq38-v0": ["eq38"],  # lqr tracks the slew (cycloidal) reference

@@ -1,9 +1,9 @@
-"""Mesh convergence of SlewFlexible-v0: its metrics against the number of elements (issue: environments).
+"""Mesh convergence of SlewFlexible-v0: its metrics against the number of elements.
 
 The linear model of the arm converges fast (first frequency to 1e-5 at 8 elements); its
 geometrically non-linear response does not: at about 1 % tip deflection the moderate-rotation
 energy couples the stiff axial field to the bending slope, and the element's linear axial
-interpolation cannot follow the foreshortening (membrane locking, physics.md §5), so a coarse
+interpolation cannot follow the foreshortening (membrane locking, docs/model.md), so a coarse
 mesh of the pointwise energy is too stiff; the element-mean membrane strain (model.membrane =
 average, rotbeam_env/membrane.py, the env's plant) removes it. For each energy and mesh this
 prints the env's evaluation metrics under the Eq. 39 law and ZVD shaping (the same --episodes
@@ -21,9 +21,9 @@ import numpy as np
 import yaml
 
 from rotbeam_env.envs.config import ENV_CONFIG_DIR, load_env_config
-from rotbeam_env.evaluate import evaluate
 from rotbeam_env.envs.registration import ENVS
 from rotbeam_env.envs.vector_env import RotbeamVectorEnv
+from rotbeam_env.evaluate import evaluate
 
 ENV = "rotbeam_env/SlewFlexible-v0"
 METRICS = ("peak_tip_deflection", "residual_rms", "residual_peak", "peak_root_strain")

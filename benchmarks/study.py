@@ -1,4 +1,4 @@
-"""Benchmark: the Fig. 4 study end to end (sampling, 400 simulations, statistics, plots), issue 3 Speed.
+"""Benchmark: the Fig. 4 study end to end (sampling, 400 simulations, statistics, plots).
 
 Prints the wall time (target 15 s on the 2-core machine) and the ratio to 400 sequential scipy
 Radau runs (rtol 1e-4, analytic Jacobian), estimated from `--radau-runs` measured ones. Run:
@@ -11,12 +11,12 @@ import statistics as st
 import tempfile
 import time
 
+import numpy as np
+
 from rotbeam_env.config import load_config
 from rotbeam_env.laws import make_law
 from rotbeam_env.reference import radau
 from rotbeam_env.uq.study import load_study, run_study
-
-import numpy as np
 
 
 def main():

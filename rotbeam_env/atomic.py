@@ -3,9 +3,10 @@ from __future__ import annotations
 
 import os
 import tempfile
-from pathlib import Path
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import BinaryIO, Callable, Iterator
+from pathlib import Path
+from typing import BinaryIO
 
 
 @contextmanager

@@ -1,39 +1,26 @@
-"""`rotbeam` command line: modes, simulate, campbell (every command: --help, --set KEY=VALUE, CONFIG)."""
+"""`rotbeam` command line: modes, simulate, campbell, study, sensitivity, report, evaluate (and the
+commands of installed plugins, entry-point group rotbeam_env.commands: `train` from agents).
+
+Every command takes --help. modes, simulate and campbell take an optional beam CONFIG file and
+--set KEY=VALUE ... overrides; study and sensitivity take a study name or file; evaluate an env id.
+"""
 from __future__ import annotations
 
 import argparse
 import json
 import sys
 import warnings
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from rotbeam_env.atomic import atomic_write
+from rotbeam_env.cli_args import UsageError, beam_arguments, beam_config, law_params
 from rotbeam_env.config import ConfigError, load_config
 
-
-class UsageError(ValueError):
-    """A bad command-line value; reported without a traceback."""
-
-
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("config", nargs="?", default=None, help="YAML config file (default: the paper's beam, configs/paper.yaml)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config key, e.g. --set beam.elements=40 (repeatable)")
-
-
-def _params(items: list[str]) -> dict[str, float]:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise UsageError(f"--law-param {item!r} is not of the form K=V")
-        try:
-            out[key.strip()] = float(value)
-        except ValueError:
-            raise UsageError(f"--law-param {key} = {value!r} is not a number") from None
-    return out
+#: Entry-point group of plugin subcommands: each a callable(subparsers) adding its parser (agents: train).
+COMMANDS_GROUP = "rotbeam_env.commands"
 
 
 DEFAULT_LAW_PARAMS = {"eq38": {"A": 5.0}, "eq39": {"psi0": 2.0, "T0": 2.0}, "cycloidal": {"psi0": 2.0, "T0": 2.0},
@@ -44,7 +31,7 @@ def cmd_modes(args) -> int:
     from rotbeam_env.fem.modal import rotating_frequencies
     from rotbeam_env.simulate import model_from_config, springs
 
-    cfg = load_config(args.config, args.overrides)
+    cfg = load_config(*beam_config(args))
     if args.count < 1:
         raise UsageError(f"--count = {args.count} is not admissible: must be an integer >= 1")
     if not np.isfinite(args.omega):
@@ -68,10 +55,10 @@ def cmd_simulate(args) -> int:
     from rotbeam_env.laws import LAWS, make_law
     from rotbeam_env.simulate import ValidityWarning, simulate
 
-    cfg = load_config(args.config, args.overrides)
+    cfg = load_config(*beam_config(args))
     if args.law not in LAWS:
         raise UsageError(f"--law {args.law!r} is unknown; known laws: {', '.join(sorted(LAWS))}")
-    params = {**DEFAULT_LAW_PARAMS.get(args.law, {}), **_params(args.law_param)}
+    params = {**DEFAULT_LAW_PARAMS.get(args.law, {}), **law_params(args.law_param)}
     if args.law == "eq39" and args.variant:
         params["variant"] = args.variant
     law = make_law(args.law, **params)
@@ -112,7 +99,7 @@ def cmd_campbell(args) -> int:
     from rotbeam_env.fem.modal import rotating_frequencies
     from rotbeam_env.simulate import model_from_config, springs
 
-    cfg = load_config(args.config, args.overrides)
+    cfg = load_config(*beam_config(args))
     if not (np.isfinite(args.omega_max) and args.omega_max > 0):
         raise UsageError(f"--omega-max = {args.omega_max} is not admissible: must be a finite number > 0")
     if args.points < 2:
@@ -211,8 +198,20 @@ def cmd_report(args) -> int:
 
 
 def cmd_evaluate(args) -> int:
-    from rotbeam_env.evaluate import evaluate, resolve_env, resolve_policy
     from rotbeam_env.envs.registration import ENVS
+
+    if args.list_policies:
+        from rotbeam_env.policy_registry import list_policies
+
+        for name, desc in list_policies():
+            print(f"{name}  {desc}" if desc else name)
+        return 0
+    missing = [flag for flag, v in (("--env", args.env), ("--policy", args.policy), ("--episodes", args.episodes),
+                                    ("--seed", args.seed)) if v is None]
+    if missing:
+        raise UsageError(f"evaluate: {', '.join(missing)} required (or --list-policies)")
+    from rotbeam_env.evaluate import evaluate
+    from rotbeam_env.policy_registry import PolicyEnvWarning
 
     if args.env not in ENVS:
         raise UsageError(f"--env {args.env!r} is unknown; registered ids: {', '.join(ENVS)}")
@@ -222,10 +221,14 @@ def cmd_evaluate(args) -> int:
         raise UsageError(f"--batch = {args.batch} is not admissible: must be an integer >= 1")
     if args.seed < 0:
         raise UsageError(f"--seed = {args.seed} is not admissible: must be an integer >= 0")
-    _, cfg = resolve_env(args.env)
-    label, policy = resolve_policy(args.policy, cfg)  # a bad name or path fails here, before any episode
-    res = evaluate(cfg, policy, args.episodes, args.seed, batch=args.batch, progress=None)
-    res.env, res.policy = args.env, label
+    with warnings.catch_warnings(record=True) as caught:  # a bad policy name or path fails before any episode
+        warnings.simplefilter("always", PolicyEnvWarning)
+        res = evaluate(args.env, args.policy, args.episodes, args.seed, batch=args.batch, progress=None)
+    for w in caught:
+        if issubclass(w.category, PolicyEnvWarning):
+            print(f"rotbeam: warning: {w.message}", file=sys.stderr)
+        else:  # not ours: as Python shows it
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     written = res.save(args.out) if args.out else []
     if args.json:
         print(json.dumps(res.to_json()))
@@ -237,43 +240,39 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
-def cmd_train(args) -> int:
-    try:  # the RL stack is an optional extra, imported only here and only inside agents/
-        from agents.train import TrainingError, load_hyperparams, train
-    except ImportError as err:
-        raise UsageError(f"training needs the RL extra: pip install 'rotbeam-env[rl]' (torch first: pip install torch) ({err})") from None
-    from rotbeam_env.envs.registration import ENVS
-
-    if args.env not in ENVS:
-        raise UsageError(f"--env {args.env!r} is unknown; registered ids: {', '.join(ENVS)}")
-    try:
-        load_hyperparams(args.algo, args.env, args.config)  # validate before building anything
-        out = args.out or f"runs/{args.env.split('/')[-1]}_{args.algo}_s{args.seed}"
-        summary = train(args.algo, args.env, timesteps=args.timesteps, seed=args.seed, out=out, config=args.config,
-                        progress=sys.stderr.isatty() if args.progress is None else args.progress,
-                        resume=not args.restart, n_envs=args.n_envs, eval_episodes=args.eval_episodes)
-    except TrainingError as err:
-        raise UsageError(str(err)) from None
-    print(json.dumps({"out": str(out), **summary}))
-    return 0
+def _plugin_commands(sub) -> None:
+    """Subcommands of installed packages (entry-point group rotbeam_env.commands)."""
+    seen = set()
+    for ep in metadata.entry_points(group=COMMANDS_GROUP):
+        if ep.name in seen:
+            continue
+        seen.add(ep.name)
+        try:
+            ep.load()(sub)
+        except Exception as exc:  # a broken plugin must not take the other commands down
+            print(f"rotbeam: warning: command {ep.name!r} ({ep.value}) is not available: {type(exc).__name__}: {exc}",
+                  file=sys.stderr)
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rotbeam", description="Rotating non-linear thin-walled composite beam (Piovan & Sampaio): "
-                                "modal analysis, transient simulation under a hub law, Campbell diagrams. SI units.")
+                                "modal analysis, transient simulation under a hub law, Campbell diagrams, the paper's "
+                                "uncertainty studies, and policies evaluated (and trained) on the Gymnasium environments. "
+                                "SI units.")
     sub = p.add_subparsers(dest="command", required=True)
     m = sub.add_parser("modes", help="natural frequencies about the pre-stressed state at a hub speed")
-    _common(m)
+    beam_arguments(m)
     m.add_argument("--omega", type=float, default=0.0, help="hub speed [rad/s] (default 0)")
     m.add_argument("--count", type=int, default=6, help="number of modes (default 6)")
     m.add_argument("--gyroscopic", action="store_true", help="keep the Coriolis coupling (quadratic eigenproblem)")
     m.add_argument("--json", action="store_true", help="print JSON: frequencies_hz (ascending), kinds")
     m.set_defaults(func=cmd_modes)
     s = sub.add_parser("simulate", help="transient response from rest under a hub rotation law")
-    _common(s)
+    beam_arguments(s, "--set and --law-param")
     s.add_argument("--law", required=True, help="eq38 | eq39 | cycloidal | spinup | constant")
-    s.add_argument("--law-param", action="append", default=[], metavar="K=V",
-                   help="law parameter, e.g. A=5 (eq38), psi0=2 T0=2 (eq39, cycloidal), omega_s=6 t_s=15 (spinup), omega=1 (constant)")
+    s.add_argument("--law-param", nargs="+", action="extend", default=[], metavar="K=V",
+                   help="law parameters, e.g. --law-param A=5 (eq38), psi0=2 T0=2 (eq39, cycloidal), omega_s=6 t_s=15 "
+                   "(spinup), omega=1 (constant); the unset ones take these defaults (repeatable)")
     s.add_argument("--variant", choices=["printed", "periodic2T"], default=None, help="eq39 variant (default printed)")
     s.add_argument("--t-end", type=float, required=True, help="end time [s]")
     s.add_argument("--dt-out", type=float, default=1e-3, help="output interval [s] (default 1e-3)")
@@ -281,15 +280,21 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--plot", help="write a PNG plot of the tip displacement")
     s.add_argument("--json", action="store_true", help="print a JSON summary (tip_v_min, tip_v_max, wall_s, steps, ...)")
     s.set_defaults(func=cmd_simulate)
-    c = sub.add_parser("campbell", help="Campbell diagram: frequencies against hub speed")
-    _common(c)
-    c.add_argument("--omega-max", type=float, required=True, help="largest hub speed [rad/s]")
-    c.add_argument("--points", type=int, default=21, help="number of hub speeds (default 21)")
-    c.add_argument("--count", type=int, default=6, help="number of modes (default 6)")
-    c.add_argument("--gyroscopic", action="store_true", help="keep the Coriolis coupling")
-    c.add_argument("--out", help="write the diagram as PNG")
-    c.add_argument("--data", help="write the data as JSON")
-    c.add_argument("--json", action="store_true", help="print the data as JSON")
+    c = sub.add_parser("campbell", help="Campbell diagram: frequencies against hub speed",
+                       description="Natural frequencies about the pre-stressed state (as `rotbeam modes`) at POINTS hub "
+                       "speeds evenly spaced from 0 to OMEGA_MAX; prints a table (one row per speed) unless --json.")
+    beam_arguments(c)
+    c.add_argument("--omega-max", type=float, required=True, metavar="OMEGA_MAX",
+                   help="largest hub speed [rad/s], a finite number > 0")
+    c.add_argument("--points", type=int, default=21, help="number of hub speeds, >= 2 (default 21)")
+    c.add_argument("--count", type=int, default=6,
+                   help="number of modes, the lowest (default 6; at most the model's degrees of freedom)")
+    c.add_argument("--gyroscopic", action="store_true",
+                   help="keep the Coriolis coupling (quadratic eigenproblem)")
+    c.add_argument("--out", metavar="FILE.png", help="write the diagram as PNG")
+    c.add_argument("--data", metavar="FILE.json",
+                   help="write the data as JSON: omega_rad_s (P,), frequencies_hz (P, count), kinds")
+    c.add_argument("--json", action="store_true", help="print that JSON instead of the table")
     c.set_defaults(func=cmd_campbell)
     st = sub.add_parser("study", help="run one of the paper's uncertainty studies (Monte Carlo, bands, Eq. 37)")
     st.add_argument("study", nargs="?", help="study name (configs/studies/NAME.yaml) or a study file")
@@ -312,33 +317,26 @@ def parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="re-plot a study results folder from its saved data")
     r.add_argument("dir", help="results folder written by rotbeam study")
     r.set_defaults(func=cmd_report)
-    ev = sub.add_parser("evaluate", help="run a policy for many episodes of an environment: the metrics of product.md with 95 %% intervals")
-    ev.add_argument("--env", required=True, metavar="ID", help="registered environment id, e.g. rotbeam_env/SlewFlexible-v0")
-    ev.add_argument("--policy", required=True, metavar="NAME_OR_PATH",
-                    help="rule policy (eq38, eq39, cycloidal, bangbang, zv, zvd) or the path of a saved Stable-Baselines3 model")
-    ev.add_argument("--episodes", type=int, required=True, metavar="N", help="number of episodes (episode i is seeded S + i)")
-    ev.add_argument("--seed", type=int, required=True, metavar="S", help="seed of episode 0")
-    ev.add_argument("--batch", type=int, default=64, metavar="B", help="episodes stepped together (default 64; results do not depend on it)")
+    ev = sub.add_parser("evaluate", help="run a policy for many episodes of an environment: metrics with 95 %% intervals",
+                        description="Run a policy for N episodes of a registered environment (episode i seeded S + i, "
+                        "stepped B at a time) and report each metric's mean with its 95 %% confidence interval "
+                        "(Student t, over the non-diverged episodes). Policies: rotbeam evaluate --list-policies.")
+    ev.add_argument("--list-policies", action="store_true",
+                    help="list the registered policies, one a line, name first, and exit")
+    ev.add_argument("--env", metavar="ID", help="registered environment id, e.g. rotbeam_env/SlewFlexible-v1")
+    ev.add_argument("--policy", metavar="NAME_OR_PATH",
+                    help="a registered policy (rule laws eq38, eq39, cycloidal, bangbang, zv, zvd; the baseline lqr; "
+                    "shipped learned ones such as slew-flexible-ppo: see --list-policies) or the path of a saved "
+                    "run folder written by rotbeam train")
+    ev.add_argument("--episodes", type=int, metavar="N", help="number of episodes (episode i is seeded S + i)")
+    ev.add_argument("--seed", type=int, metavar="S", help="seed of episode 0")
+    ev.add_argument("--batch", type=int, default=64, metavar="B",
+                    help="episodes stepped together (default 64; results do not depend on it)")
     ev.add_argument("--out", default=None, metavar="DIR", help="write metrics.json, episodes.npz and tip_bands.png into DIR")
     ev.add_argument("--json", action="store_true",
                     help="print JSON: per metric mean, ci_low, ci_high (Student t, non-diverged episodes); counts, env, policy, seed")
     ev.set_defaults(func=cmd_evaluate)
-
-    tr = sub.add_parser("train", help="train a Stable-Baselines3 agent (PPO or SAC) on an environment (needs the rl extra)",
-                        description="Train on the natively vectorised env; hyperparameters from configs/agents/ALGO.yml "
-                        "(rl-zoo3 layout). Writes OUT/model.zip, vecnormalize.pkl, run.yaml, checkpoints/, tb/ "
-                        "(tensorboard), eval/; an interrupted run resumes from its last checkpoint.")
-    tr.add_argument("--algo", required=True, help="ppo or sac")
-    tr.add_argument("--env", required=True, help="registered env id, e.g. rotbeam_env/SlewFlexible-v0")
-    tr.add_argument("--config", default=None, help="hyperparameter YAML in the rl-zoo3 layout (default configs/agents/ALGO.yml)")
-    tr.add_argument("--timesteps", type=int, default=None, help="total environment steps (default: n_timesteps of the config)")
-    tr.add_argument("--seed", type=int, default=0, help="training seed (held-out evaluation seeds start at 1000000)")
-    tr.add_argument("--out", default=None, help="run folder (default runs/ENV_ALGO_sSEED)")
-    tr.add_argument("--n-envs", type=int, default=None, help="parallel environments (default: n_envs of the config)")
-    tr.add_argument("--eval-episodes", type=int, default=32, help="held-out episodes per evaluation")
-    tr.add_argument("--restart", action="store_true", help="ignore checkpoints in OUT and start again")
-    tr.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar (default: on a terminal)")
-    tr.set_defaults(func=cmd_train)
+    _plugin_commands(sub)
     return p
 
 

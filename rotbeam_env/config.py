@@ -1,22 +1,32 @@
-"""Typed, validated simulator configuration (SI units), loaded from YAML with dotted-key overrides."""
+"""Typed, validated simulator configuration (SI units); loaded from YAML with dotted-key overrides by
+rotbeam_env.config_io (load_config, apply_overrides, re-exported here)."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
 import numbers
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from types import MappingProxyType
 from typing import Any, ClassVar, Literal, Union
 
 import numpy as np
-import yaml
 
 __all__ = ["ConfigError", "Config", "BeamConfig", "BoxSection", "DirectSection", "SectionConfig", "SECTION_TYPES",
-           "HubConfig", "DampingConfig", "ModelConfig", "IntegratorConfig", "load_config", "apply_overrides",
-           "section_properties"]
+           "HubConfig", "DampingConfig", "ModelConfig", "IntegratorConfig", "PayloadConfig", "load_config",
+           "apply_overrides", "section_properties"]
+
+_IO_NAMES = ("apply_overrides", "load_config")  # defined in rotbeam_env.config_io, which builds a Config
+
+
+def __getattr__(name: str) -> Any:
+    """Re-export the YAML / dotted-override loaders (PEP 562): imported on first use, as config_io imports Config."""
+    if name in _IO_NAMES:
+        from rotbeam_env import config_io
+        return getattr(config_io, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 class ConfigError(ValueError):
     """An inadmissible configuration; the message names the dotted key, the value and the admissible range."""
@@ -72,7 +82,7 @@ def _numbers(element: Check, length: int | None = None, what: str = "", symmetri
             _fail(key, value, f"must be a list of {length or 'one or more'} numbers{what}")
         out = tuple(element(f"{key}[{i}]", v) for i, v in enumerate(items))
         if symmetric and out != out[::-1]:
-            _fail(key, value, "must be symmetric, inner to outer = outer to inner (B = 0, physics.md §2)")
+            _fail(key, value, "must be symmetric, inner to outer = outer to inner (B = 0, docs/model.md)")
         return out
 
     return check
@@ -105,7 +115,7 @@ def _fix(obj: Any, name: str, check: Check) -> None:
 # --------------------------------------------------------------------------------------------- sections
 @dataclass(frozen=True, slots=True, kw_only=True)
 class BeamConfig:
-    """Beam geometry and mesh (physics.md §1)."""
+    """Beam geometry and mesh (docs/model.md)."""
 
     SECTION: ClassVar[str] = "beam"
     length: float = 1.0  # L [m]
@@ -127,7 +137,7 @@ class BeamConfig:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class BoxSection:
-    """Thin-walled laminated box, mid-line contour dimensions (physics.md §3)."""
+    """Thin-walled laminated box, mid-line contour dimensions (docs/model.md)."""
 
     SECTION: ClassVar[str] = "section"
     type: ClassVar[str] = "box"
@@ -157,7 +167,7 @@ class BoxSection:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class DirectSection:
-    """Section constants J_ij given directly (physics.md §3), e.g. the Kane, Ryan & Banerjee (1987) beam."""
+    """Section constants J_ij given directly (docs/model.md), e.g. the Kane, Ryan & Banerjee (1987) beam."""
 
     SECTION: ClassVar[str] = "section"
     type: ClassVar[str] = "direct"
@@ -184,7 +194,7 @@ _spring = _number("> 0", lambda x: x > 0, ("auto", "rigid"))
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class HubConfig:
-    """Hub springs on v(0) and theta(0); u(0) = 0 always (physics.md §7)."""
+    """Hub springs on v(0) and theta(0); u(0) = 0 always (docs/model.md)."""
 
     SECTION: ClassVar[str] = "hub"
     # "auto": 10^2 max_i K_ii of the assembled elastic stiffness, computed by the model; "rigid": dof removed
@@ -198,7 +208,7 @@ class HubConfig:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class DampingConfig:
-    """Rayleigh damping C = eta1 M + eta2 K fitted on the first two non-rotating modes (physics.md §8)."""
+    """Rayleigh damping C = eta1 M + eta2 K fitted on the first two non-rotating modes (docs/model.md)."""
 
     SECTION: ClassVar[str] = "damping"
     zeta: tuple[float, float] = (0.01, 0.01)  # modal damping ratios xi1, xi2 [-]
@@ -209,27 +219,29 @@ class DampingConfig:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ModelConfig:
-    """Which strain energy is used (physics.md §0, §5)."""
+    """Which strain energy is used (docs/model.md)."""
 
     SECTION: ClassVar[str] = "model"
     nonlinear: bool = True  # False: linear elastic forces only
-    strain: Literal["full", "cubic"] = "full"  # full: cubic + quartic terms; cubic: the paper's U_DR
+    # full: cubic + quartic terms; cubic: the paper's U_DR; corotational: geometrically exact in the
+    # plane, for large motion (docs/large_motion.md)
+    strain: Literal["full", "cubic", "corotational"] = "full"
     # point: the membrane strain at every quadrature point (the paper's); average: its element
     # mean, a cure of membrane locking on coarse meshes of slender beams (needs strain: full)
     membrane: Literal["point", "average"] = "point"
 
     def __post_init__(self) -> None:
         _fix(self, "nonlinear", _choice(True, False))
-        _fix(self, "strain", _choice("full", "cubic"))
+        _fix(self, "strain", _choice("full", "cubic", "corotational"))
         _fix(self, "membrane", _choice("point", "average"))
         if self.membrane == "average" and self.strain != "full":
-            raise ConfigError("model.membrane = 'average' needs model.strain = 'full' (got 'cubic'): the averaged "
+            raise ConfigError(f"model.membrane = 'average' needs model.strain = 'full' (got {self.strain!r}): the averaged "
                               "term is the full membrane energy (EA/2) eps^2")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class IntegratorConfig:
-    """Time integration (physics.md §10). To add a key: a field with its default and one _fix line."""
+    """Time integration (docs/integrator.md). To add a key: a field with its default and one _fix line."""
 
     SECTION: ClassVar[str] = "integrator"
     dt: float | Literal["auto"] = "auto"  # time step [s]; "auto": chosen by the integrator
@@ -242,10 +254,23 @@ class IntegratorConfig:
         _fix(self, "max_iter", _count)
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PayloadConfig:
+    """A rigid body centred on the tip node (docs/payload.md); 0 and 0: no payload."""
+
+    SECTION: ClassVar[str] = "payload"
+    mass: float = 0.0  # m_p [kg]
+    inertia: float = 0.0  # J_p [kg m^2], about the body's own centre (the tip), axis normal to the plane of rotation
+
+    def __post_init__(self) -> None:
+        _fix(self, "mass", _nonnegative)
+        _fix(self, "inertia", _nonnegative)
+
+
 # ----------------------------------------------------------------------------------------------- config
 _SECTIONS: dict[str, tuple[type, ...]] = {"beam": (BeamConfig,), "section": (BoxSection, DirectSection),
                                           "hub": (HubConfig,), "damping": (DampingConfig,), "model": (ModelConfig,),
-                                          "integrator": (IntegratorConfig,)}
+                                          "integrator": (IntegratorConfig,), "payload": (PayloadConfig,)}
 
 
 def _keys(cls: type) -> list[str]:
@@ -291,6 +316,7 @@ class Config:
     damping: DampingConfig = field(default_factory=DampingConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     integrator: IntegratorConfig = field(default_factory=IntegratorConfig)
+    payload: PayloadConfig = field(default_factory=PayloadConfig)
 
     def __post_init__(self) -> None:
         for name, classes in _SECTIONS.items():
@@ -331,53 +357,8 @@ class Config:
         return node
 
 
-def apply_overrides(config: Config, overrides: Sequence[str]) -> Config:
-    """`config` with "SECTION.KEY=VALUE" items applied (VALUE parsed by yaml.safe_load), revalidated.
-
-    A change of section.type builds a new section from the section keys of the same list (e.g. the direct constants).
-    """
-    changes: dict[str, dict[str, Any]] = {}
-    for item in [overrides] if isinstance(overrides, str) else overrides:
-        key, sep, text = str(item).partition("=")
-        name, dot, sub = key.strip().partition(".")
-        if not sep or not key.strip():
-            raise ConfigError(f"override {item!r} is malformed: expected KEY=VALUE, e.g. beam.length=2.5")
-        if name not in _SECTIONS or not dot or not sub:
-            raise ConfigError(f"override {item!r}: unknown key {key.strip()!r}; keys are SECTION.KEY (e.g. beam.length)"
-                              f" with SECTION one of {', '.join(_SECTIONS)}")
-        try:
-            changes.setdefault(name, {})[sub] = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"override {item!r}: the value of {key.strip()} is not valid YAML ({exc})") from None
-    updated = {}
-    for name, values in changes.items():
-        current = getattr(config, name)
-        if name == "section" and values.get("type", current.type) != current.type:
-            updated[name] = _build(name, values)  # keys of the previous section type do not carry over
-            continue
-        _check_keys(type(current), values)
-        updated[name] = dataclasses.replace(current, **{k: v for k, v in values.items() if k != "type"})
-    return dataclasses.replace(config, **updated)
-
-
-def load_config(path: str | Path | None = None, overrides: Sequence[str] = ()) -> Config:
-    """Config from a YAML file (None: the paper's beam, Config()), then `overrides` as in apply_overrides."""
-    if path is None:
-        return apply_overrides(Config(), overrides)
-    try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"config file {str(path)!r} not found") from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise ConfigError(f"config file {str(path)!r} cannot be read as YAML: {exc}") from None
-    try:
-        return apply_overrides(Config.from_dict(data), overrides)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-
-
 def section_properties(cfg: Config | SectionConfig, batch: Mapping[str, np.ndarray] | None = None):
-    """SectionProperties (rotbeam_env.section.constants) of the configured box or direct section (physics.md §3).
+    """SectionProperties (rotbeam_env.section.constants) of the configured box or direct section (docs/model.md).
 
     batch: per-sample values of numeric section keys, {"section.KEY" or "section.material.KEY":
     array (S,)}, which replace the configured ones: then one SectionProperties of arrays (S,),

@@ -1,8 +1,12 @@
-"""Evaluate a policy on a registered environment: many episodes in batches, the metrics of product.md.
+"""Evaluate a policy on a registered environment: many episodes in batches, the environment's metrics.
 
 Episode i (0-based) is seeded `seed + i`: a batch starting at episode b0 resets the natively
 vectorised env with seed = seed + b0, which seeds its sub-environment j with seed + b0 + j.
 So the per-episode results do not depend on the batch size.
+
+Policies come by name from the entry-point group rotbeam_env.policies (rotbeam_env.policy_registry),
+by the path of a saved run folder, or as any object with the Stable-Baselines3 `predict`. A policy
+that records the env id it was trained on (`trained_on`) warns when evaluated on another id.
 
 Summaries are over the non-diverged episodes: the sample mean of each metric and the 95 %
 confidence interval of the mean from Student's t (mean -+ t_{0.975, n-1} s / sqrt(n), s the
@@ -20,13 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from rotbeam_env.envs.core import METRICS
 from rotbeam_env.envs.config import EnvConfig
+from rotbeam_env.envs.core import METRICS
 from rotbeam_env.envs.registration import ENVS
 
 #: Units of the metrics (core.Core.metrics).
 UNITS = {"final_angle_error": "rad", "final_rate_error": "rad/s", "residual_rms": "m", "residual_peak": "m",
-         "peak_tip_deflection": "m", "peak_root_strain": "-"}
+         "peak_tip_deflection": "m", "peak_root_strain": "-", "settling_time": "s", "constraint_violations": "-"}
 #: Success: at rest on the target at the episode end (and not diverged).
 SUCCESS_ANGLE = 1e-3  # [rad]
 SUCCESS_RATE = 1e-3  # [rad/s]
@@ -50,49 +54,16 @@ def resolve_env(env_id_or_config: str | EnvConfig) -> tuple[str, EnvConfig]:
     raise EvaluationError(f"environment {env_id_or_config!r} is unknown; registered ids: {', '.join(ENVS)}")
 
 
-def _policy_names() -> tuple[str, ...] | None:
-    try:
-        from agents import policies
-    except ImportError:
-        return None
-    return tuple(policies.POLICIES)
-
-
-def load_policy_path(path: str | Path, config: EnvConfig):
-    """A saved Stable-Baselines3 model through agents.trained.load_policy(path, config)."""
-    p = Path(path)
-    if not (p.exists() or p.with_name(p.name + ".zip").exists()):
-        raise EvaluationError(f"policy path {str(path)!r} does not exist")
-    try:
-        from agents.trained import load_policy
-    except ImportError:
-        raise EvaluationError(f"policy path given ({str(path)!r}) but agents.trained is not available") from None
-    try:
-        return load_policy(str(path), config)
-    except Exception as exc:  # a corrupt or foreign file: one clear line, not a traceback
-        raise EvaluationError(f"policy path {str(path)!r} cannot be loaded: {type(exc).__name__}: {exc}") from None
-
-
 def resolve_policy(policy: Any, config: EnvConfig) -> tuple[str, Any]:
-    """(label, object with predict) from a policy object, a rule-policy name or a saved-model path."""
-    if hasattr(policy, "predict") and not isinstance(policy, (str, Path)):
-        return type(policy).__name__, policy
-    if not isinstance(policy, (str, Path)):
-        raise EvaluationError(f"policy {policy!r} is not admissible: give a name, a path or an object with predict()")
-    text = str(policy)
-    names = _policy_names()
-    if names is not None and text in names:
-        from agents.policies import make_policy
+    """(label, object with predict) from a policy object, a registered policy name (entry-point group
+    rotbeam_env.policies, `rotbeam evaluate --list-policies`) or the path of a saved run folder."""
+    from rotbeam_env.policy_registry import PolicyError
+    from rotbeam_env.policy_registry import resolve_policy as resolve
 
-        return text, make_policy(text, config)
-    p = Path(text)
-    looks_like_path = p.exists() or p.with_name(p.name + ".zip").exists() or "/" in text or "\\" in text or p.suffix == ".zip"
-    if looks_like_path:
-        return text, load_policy_path(text, config)
-    if names is None:
-        raise EvaluationError(f"policy {text!r}: policy names need agents.policies, which is not available "
-                              "(or give the path of a saved model)")
-    raise EvaluationError(f"policy {text!r} is unknown; known policies: {', '.join(names)} (or the path of a saved model)")
+    try:
+        return resolve(policy, config)
+    except PolicyError as err:
+        raise EvaluationError(str(err)) from None
 
 
 def _count(name: str, value, low: int = 1) -> int:
@@ -165,14 +136,24 @@ class EvaluationResult:
         m = self.metrics
         return (~self.diverged) & (m["final_angle_error"] < SUCCESS_ANGLE) & (m["final_rate_error"] < SUCCESS_RATE)
 
+    @property
+    def settled(self) -> np.ndarray:
+        """(E,) episodes that did not diverge and settled (finite settling_time)."""
+        return (~self.diverged) & np.isfinite(self.metrics["settling_time"])
+
     def counts(self) -> dict[str, int]:
         return {"episodes": self.episodes, "diverged": int(self.diverged.sum()), "valid": int(self.valid.sum()),
-                "success": int(self.success.sum())}
+                "success": int(self.success.sum()),
+                "never_settled": int(((~self.diverged) & ~np.isfinite(self.metrics["settling_time"])).sum())}
 
     def summary(self) -> dict:
-        """{metric: {mean, ci_low, ci_high, std, n}} over non-diverged episodes (INTERVAL), plus "counts"."""
+        """{metric: {mean, ci_low, ci_high, std, n}} over non-diverged episodes (INTERVAL), plus "counts".
+
+        settling_time is summarised over the episodes that settled only (`n` says how many); the
+        others are counted apart, as counts["never_settled"]."""
         ok = ~self.diverged
-        out: dict[str, Any] = {k: mean_ci(self.metrics[k][ok]) for k in METRICS}
+        out: dict[str, Any] = {k: mean_ci(self.metrics[k][self.settled if k == "settling_time" else ok])
+                               for k in METRICS}
         out["counts"] = self.counts()
         return out
 
@@ -183,7 +164,8 @@ class EvaluationResult:
         n = c["episodes"] - c["diverged"]
         lines = [f"{self.env}, policy {self.policy}: {c['episodes']} episodes (seeds {self.seed}..{self.seed + c['episodes'] - 1}), "
                  f"{c['diverged']} diverged, {c['valid']} valid, {c['success']} succeeded "
-                 f"(angle < {SUCCESS_ANGLE:g} rad and rate < {SUCCESS_RATE:g} rad/s)",
+                 f"(angle < {SUCCESS_ANGLE:g} rad and rate < {SUCCESS_RATE:g} rad/s), "
+                 f"{c['never_settled']} never settled (settling_time over the settled ones)",
                  f"mean and 95 % confidence interval of the mean (Student t) over the {n} non-diverged episodes",
                  f"{'metric':<21} {'unit':<6} {'mean':>11} {'ci_low':>11} {'ci_high':>11}"]
         fmt = lambda v: f"{v:11.4e}" if math.isfinite(v) else f"{'-':>11}"  # noqa: E731
@@ -258,6 +240,8 @@ def _run_batch(env, policy, seed: int) -> dict[str, np.ndarray]:
     final.update(diverged=np.zeros(b, bool), valid=np.zeros(b, bool), steps=np.zeros(b, int))
     params = {k: np.asarray(info[k], float).copy() for k in param_keys}
     T0, target = np.asarray(info["T0"], float).copy(), np.asarray(info["target"], float).copy()
+    if getattr(policy, "oracle", False):  # the privileged interface: the episodes' true plant parameters
+        policy.set_plant({k: v.copy() for k, v in params.items()})
     state, start = None, np.ones(b, bool)
     for k in range(S):
         actions, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -282,12 +266,20 @@ def _run_batch(env, policy, seed: int) -> dict[str, np.ndarray]:
 
 def evaluate(env_id_or_config: str | EnvConfig, policy, episodes: int, seed: int, batch: int = 64,
              progress: bool | None = None) -> EvaluationResult:
-    """Run `episodes` episodes of `policy` (an object with SB3-style predict, a rule-policy name of
-    agents.policies, or a saved-model path) on the env, in batches of at most `batch`.
+    """Run `episodes` episodes of `policy` (an object with SB3-style predict, a registered policy name,
+    or the path of a saved run) on the env (a registered id or an EnvConfig), in batches of at most `batch`.
 
     Episode i has seed seed + i whatever the batch size. progress: a tqdm bar over the batches
-    (default: when stderr is a terminal)."""
+    (default: when stderr is a terminal). Warns (PolicyEnvWarning) if the policy was trained on
+    another registered id than `env_id_or_config`.
+
+    Privileged interface (oracles): a policy whose attribute `oracle` is true is handed each batch's
+    true plant parameters right after its reset, as `policy.set_plant(params)` with `params` the
+    episodes' drawn parameters ({key: (B,) array}, the keys of `info` that the reset drew, e.g.
+    `payload.mass`, `hub.k_v`). Such a policy is an upper bound for controllers that do not know the
+    plant, not a competitor; tables label it as it is named (e.g. `mpc-oracle`)."""
     from rotbeam_env.envs.vector_env import RotbeamVectorEnv
+    from rotbeam_env.policy_registry import check_trained_on
 
     episodes = _count("episodes", episodes)
     batch = _count("batch", batch)
@@ -296,6 +288,7 @@ def evaluate(env_id_or_config: str | EnvConfig, policy, episodes: int, seed: int
     seed = int(seed)
     label, cfg = resolve_env(env_id_or_config)
     policy_label, pol = resolve_policy(policy, cfg)
+    check_trained_on(pol, policy_label, label if label in ENVS else None)
     if progress is None:
         progress = sys.stderr.isatty()
     bar = None

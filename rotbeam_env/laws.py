@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
@@ -17,8 +18,13 @@ _RULES: dict[str, tuple[Callable[[np.ndarray], np.ndarray], str]] = {
 }
 
 
-def _reached(t: np.ndarray, t0, side: str) -> np.ndarray:
-    """One-sided indicator of t >= t0: at t == t0, True from the right, False from the left."""
+def reached(t: np.ndarray, t0, side: str) -> np.ndarray:
+    """One-sided step H(t - t0) as a bool array of t's shape: True where t > t0, and at t == t0
+    True from the right (side="right"), False from the left (side="left").
+
+    The one-sided limits of a piecewise law at its switch times (`Law.evaluate`'s `side`) are
+    built from it: a law whose acceleration jumps at t0 sums terms `c * reached(t, t0, side)`.
+    `side` is not validated here (Law.evaluate does it)."""
     return t >= t0 if side == "right" else t > t0
 
 
@@ -139,7 +145,7 @@ class StepAcceleration(Law):
         r2 = np.maximum(tc - 2.0, 0.0)
         psi = 0.5 * self.A * (tc**2 - 2.0 * r2**2)
         psi_dot = self.A * (tc - 2.0 * r2)
-        steps = _reached(t, 0.0, side) * 1.0 - 2.0 * _reached(t, 2.0, side) + _reached(t, 4.0, side)
+        steps = reached(t, 0.0, side) * 1.0 - 2.0 * reached(t, 2.0, side) + reached(t, 4.0, side)
         return psi, psi_dot, self.A * steps
 
     def breakpoints(self):
@@ -166,7 +172,7 @@ class _RestToRest(Law):
         T = self._duration()
         psi, psi_dot, psi_ddot, psi_end = self._formula(np.clip(t, 0.0, T))
         inside = (t >= 0.0) & (t < T)  # psi_dot(T) = 0 exactly, not the formula's rounding
-        active = _reached(t, 0.0, side) & ~_reached(t, T, side)
+        active = reached(t, 0.0, side) & ~reached(t, T, side)
         psi = np.where(t > T, psi_end, np.where(t < 0.0, 0.0, psi))
         return psi, np.where(inside, psi_dot, 0.0), np.where(active, psi_ddot, 0.0)
 
@@ -254,7 +260,7 @@ class SpinUp(Law):
         psi = w / ts * (0.5 * tc**2 + k**2 * (np.cos(a) - 1.0)) + w * after
         psi_dot = np.where(t > 0.0, w / ts * (tc - k * np.sin(a)), 0.0)
         psi_dot = np.where(t >= ts, w, psi_dot)
-        active = _reached(t, 0.0, side) & ~_reached(t, ts, side)
+        active = reached(t, 0.0, side) & ~reached(t, ts, side)
         return psi, psi_dot, np.where(active, w / ts * (1.0 - np.cos(a)), 0.0)
 
     def breakpoints(self):
@@ -275,7 +281,7 @@ class ConstantSpeed(Law):
 
     def _evaluate(self, t, side):
         psi = self.omega * np.maximum(t, 0.0)
-        return psi, self.omega * _reached(t, 0.0, side), np.zeros_like(psi)
+        return psi, self.omega * reached(t, 0.0, side), np.zeros_like(psi)
 
     def breakpoints(self):
         return np.empty((self.batch_size, 0))

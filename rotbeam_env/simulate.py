@@ -6,22 +6,22 @@ from __future__ import annotations
 
 import os
 import sys
-from concurrent.futures import ThreadPoolExecutor
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from rotbeam_env.config import Config, section_properties
+from rotbeam_env.fem.model import BeamModel, build_model
+from rotbeam_env.laws import make_law
 from rotbeam_env.solver.compiled import step as kernels
 from rotbeam_env.solver.stepper import Stepper, modal_system
-from rotbeam_env.laws import make_law
-from rotbeam_env.fem.model import BeamModel, build_model
 
 #: Largest section rotation / slope [rad] inside the validated range. Near 1 % tip deflection
-#: the moderate-rotation kinematics agree with a geometrically exact code (physics.md §5); a
+#: the moderate-rotation kinematics agree with a geometrically exact code (docs/model.md); a
 #: cantilever under distributed inertial load then has a tip slope of about 4/3 of that.
 VALID_SLOPE = 0.015
 
@@ -52,11 +52,13 @@ def model_from_config(config: Config, sections=None) -> BeamModel:
         nonlinear=config.model.nonlinear,
         strain=config.model.strain,
         membrane=config.model.membrane,
+        payload_mass=config.payload.mass,
+        payload_inertia=config.payload.inertia,
     )
 
 
 def springs(config: Config, model: BeamModel) -> tuple[float, float]:
-    """Mean hub springs k_v [N/m], k_theta [N m/rad] (`auto`: 10^2 max K_ii, physics.md §7)."""
+    """Mean hub springs k_v [N/m], k_theta [N m/rad] (`auto`: 10^2 max K_ii, docs/model.md)."""
     pick = lambda v: 0.0 if v == "rigid" else (model.k_auto if v == "auto" else float(v))  # noqa: E731
     return pick(config.hub.k_v), pick(config.hub.k_theta)
 
@@ -183,9 +185,10 @@ def simulate(
     start = time.perf_counter()
 
     def run(idx: np.ndarray):
-        system = modal_system(model, k_v[idx], k_theta[idx], alpha[idx], tuple(config.damping.zeta))
+        part = model.take(idx)  # (a per-sample model: the chunk's samples)
+        system = modal_system(part, k_v[idx], k_theta[idx], alpha[idx], tuple(config.damping.zeta))
         stepper = Stepper(
-            model=model, system=system, law=law.take(idx), h=h, rtol=config.integrator.rtol,
+            model=part, system=system, law=law.take(idx), h=h, rtol=config.integrator.rtol,
             max_fixed_point=config.integrator.max_iter, probes=probes(model),
         )
         first = stepper.probe_now()
@@ -230,6 +233,6 @@ def simulate(
         warnings.warn(
             f"largest slope {sim.max_slope.max():.3g} rad / rotation {sim.max_rotation.max():.3g} rad exceeds the "
             f"validated range ({VALID_SLOPE} rad, about 1 % tip deflection): the moderate-rotation model is too "
-            "stiff there (physics.md §5)", ValidityWarning, stacklevel=2,
+            "stiff there (docs/model.md)", ValidityWarning, stacklevel=2,
         )
     return sim

@@ -30,7 +30,7 @@ def test_modes_json_contract(capsys):
     data = json.loads(capsys.readouterr().out)
     f = np.array(data["frequencies_hz"])
     assert f.size == 6 and np.all(np.diff(f) > 0)
-    assert data["kinds"] == ["bending"] * 5 + ["axial"]  # physics.md §13.1, {0/0/0/0}
+    assert data["kinds"] == ["bending"] * 5 + ["axial"]  # {0/0/0/0}: the first axial mode is the sixth (docs/model.md)
     # the first frequency is the paper beam's, and an override changes it the physical way
     assert 59.0 < f[0] < 60.5
     assert main(["modes", "--json", "--set", "beam.length=2.0"]) == 0
@@ -100,10 +100,19 @@ def test_bad_input_is_one_clear_line(args, needle):
 
 
 def test_sensitivity_json_contract(tiny_study, capsys):
-    assert main(["sensitivity", str(tiny_study()), "--samples", "4", "--json"]) == 0
+    """The JSON holds the library's indices for the same design (samples, seed) and the intervals S +- S_conf."""
+    from rotbeam_env.uq.sensitivity import study_sensitivity
+
+    path = tiny_study()
+    assert main(["sensitivity", str(path), "--samples", "4", "--seed", "5", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
+    lib = study_sensitivity(path, n_base=4, seed=5)
+    assert data["n_evaluations"] == 4 * (3 + 2) == lib["n_evaluations"]  # Saltelli design, d = 3, no 2nd order
+    assert data["variables"] == ["V3", "V5", "V6"] and data["seed"] == 5
     for q in ("peak_abs_tip_v", "rms_tip_v_after", "final_tip_v"):
         for v in ("V3", "V5", "V6"):
-            d = data["indices"][q][v]
-            assert d["S1_interval"][0] <= d["S1"] <= d["S1_interval"][1]
-            assert d["ST_interval"][0] <= d["ST"] <= d["ST_interval"][1]
+            d, ref = data["indices"][q][v], lib["indices"][q][v]
+            for k in ("S1", "ST"):
+                assert d[k] == pytest.approx(ref[k], rel=1e-12) and d[f"{k}_conf"] == pytest.approx(ref[f"{k}_conf"], rel=1e-12)
+                assert ref[f"{k}_conf"] > 0  # a real bootstrap spread, so the check below can tell the ends apart
+                assert d[f"{k}_interval"] == pytest.approx([ref[k] - ref[f"{k}_conf"], ref[k] + ref[f"{k}_conf"]], rel=1e-12)

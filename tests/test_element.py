@@ -7,12 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from rotbeam_env.fem import assembly
-
-from rotbeam_env.fem import element
-from rotbeam_env.fem.assembly import THETA, U, V
-
 from conftest import EB, PAPER
+from rotbeam_env.fem import assembly, element
+from rotbeam_env.fem.assembly import THETA, U, V
 
 # ==================================================================== shape functions (§6.1)
 BETAS = np.array([0.0, 0.05, 0.7, 3.0])

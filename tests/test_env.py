@@ -10,8 +10,8 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 import rotbeam_env
-from rotbeam_env.envs.core import MEASURED
 from rotbeam_env.envs.config import ConfigError, load_env_config
+from rotbeam_env.envs.core import MEASURED
 
 FLEX = "rotbeam_env/SlewFlexible-v0"
 QUIET = {"disturbance": {"noise": {}, "impulse_probability": 0.0}}
@@ -128,20 +128,59 @@ def test_observations_stay_in_space_over_long_random_rollouts():
 
 
 def test_observation_scaling_is_order_one_on_a_rule_manoeuvre():
-    """Under a bang-bang slew at the nominal task, every measured signal peaks between 0.05 and 20."""
+    """Bang-bang slew of the nominal task, noise off: each entry is its physical signal over the scale of
+    the environment's documentation, and the peaks are the ones the mechanics predicts.
+
+    Hub (an exact double integrator): the error starts at psi0 (entry 1), the rate peaks at u t1 with
+    t1 = 38 intervals of +u (t < 0.75 s), u = 4 psi0 / T0^2 (entry 2 t1 / T0). Beam: the hub acceleration
+    u loads it by rhoA u (R0 + x); its static tip deflection is v_qs = rhoA u (R0 L^4/8 + 11 L^5/120) / EI
+    and root strain eps_qs = c rhoA u (R0 L^2/2 + L^3/3) / EI. The load switches +u, -2u, +u (at 0, t1,
+    T0): a lightly damped first mode peaks between 2 v_qs (the suddenly applied load, before t1; half a
+    period is 0.24 s) and (1 + 2 + 1) v_qs = 4 v_qs (all three steps in phase)."""
+    from rotbeam_env.config import section_properties
+
     env = gym.make(FLEX, config=QUIET)
-    obs, info = env.reset(seed=0, options={"params": {"task.psi0": 0.3, "task.T0": 1.5}})
+    psi0, T0 = 0.3, 1.5
+    obs, info = env.reset(seed=0, options={"params": {"task.psi0": psi0, "task.T0": T0}})
     cfg = env.unwrapped.config
-    a = 4 * 0.3 / 1.5**2 / cfg.control.max_accel
-    peaks = np.abs(obs)
+    p, dt = cfg.plant, cfg.control.dt
+    L, R0, c = p.beam.length, p.beam.hub_radius, 0.5 * p.section.width
+    sec = section_properties(p)
+    EI, rhoA = float(np.ravel(sec.EI)[0]), float(np.ravel(sec.rhoA)[0])
+    w1 = 1.875104**2 * np.sqrt(EI / (rhoA * L**4))  # Euler-Bernoulli cantilever [rad/s]
+    v_s = 0.01 * L  # scales: 1 % of L, v_s w1, the root strain of a tip-loaded cantilever at v_s
+    scale = {"tip_v": v_s, "tip_v_dot": v_s * w1, "root_strain": 3 * v_s / L**2 * c}
+    u = 4 * psi0 / T0**2  # [rad/s^2]
+    a = u / cfg.control.max_accel
+    peaks, t1 = np.abs(obs), 0.0
     for k in range(cfg.max_episode_steps):
-        t = k * cfg.control.dt
-        act = a if t < 0.75 else (-a if t < 1.5 else 0.0)
-        obs, *_ = env.step(np.array([act], np.float32))
+        t = k * dt
+        act = a if t < 0.75 else (-a if t < T0 else 0.0)
+        t1 += dt * (t < 0.75)
+        obs, _, term, _, info = env.step(np.array([act], np.float32))
+        assert not term
+        entry = dict(zip(MEASURED, obs))
+        assert entry["angle_error"] == pytest.approx((psi0 - info["psi"]) / psi0, rel=1e-5, abs=1e-6)
+        assert entry["rate"] == pytest.approx(info["psi_dot"] / (2 * psi0 / T0), rel=1e-5, abs=1e-6)
+        assert entry["time_left"] == pytest.approx((T0 - info["t"]) / T0, rel=1e-5, abs=1e-6)
+        assert entry["tip_v"] == pytest.approx(info["tip_v"] / scale["tip_v"], rel=1e-5, abs=1e-6)
+        assert entry["root_strain"] == pytest.approx(info["root_strain"] / scale["root_strain"], rel=1e-5, abs=1e-6)
+        # the scale uses the plant's first frequency (shear, rotary inertia, hub springs: 0.1 % off Euler-Bernoulli)
+        assert entry["tip_v_dot"] == pytest.approx(info["tip_v_dot"] / scale["tip_v_dot"], rel=5e-3, abs=1e-6)
         peaks = np.maximum(peaks, np.abs(obs))
-    for name, p in zip(MEASURED, peaks):
-        if name != "last_action":
-            assert 0.05 < p < 20, (name, p)
+    peak = dict(zip(MEASURED, peaks))
+    assert peak["angle_error"] == pytest.approx(1.0, rel=1e-6) and peak["target"] == peak["T0"] == pytest.approx(1.0)
+    assert peak["rate"] == pytest.approx(u * t1 / (2 * psi0 / T0), rel=1e-5)
+    assert peak["last_action"] == pytest.approx(a, rel=1e-6)
+    v_qs = rhoA * u / EI * (R0 * L**4 / 8 + 11 * L**5 / 120)
+    eps_qs = c * rhoA * u / EI * (R0 * L**2 / 2 + L**3 / 3)
+    assert 1.9 * v_qs <= peak["tip_v"] * scale["tip_v"] <= 4.0 * v_qs, (peak["tip_v"] * scale["tip_v"], v_qs)
+    assert 1.9 * eps_qs <= peak["root_strain"] * scale["root_strain"] <= 4.0 * eps_qs
+    # first mode: after the first step it swings about v_qs with amplitude v_qs (speed w1 v_qs), after the
+    # switches with up to 3 v_qs
+    assert 0.9 * w1 * v_qs <= peak["tip_v_dot"] * scale["tip_v_dot"] <= 4.0 * w1 * v_qs
+    for name in ("tip_v", "root_strain", "tip_v_dot"):  # order one: the scales are those of this manoeuvre
+        assert 0.3 < peak[name] < 3.0, (name, peak[name])
 
 
 def test_forced_divergence_ends_the_episode_with_the_flag():
@@ -157,14 +196,28 @@ def test_forced_divergence_ends_the_episode_with_the_flag():
 
 
 def test_validity_flag_on_a_large_slew():
+    """valid <=> max |tip_v| so far <= limits.valid_deflection L, and it stays False once lost.
+
+    Full acceleration for 5 intervals, full braking for 5, then coast: the tip passes 1 % of L,
+    then swings back through zero. The manoeuvre lasts T0 = 1.5 s > 0.8 s, so the running peak
+    `peak_tip_deflection` (over t <= T0, same recorded instants) is the maximum the flag must use."""
     env = gym.make(FLEX, config=QUIET)
     env.reset(seed=0, options={"params": {"task.psi0": 0.3, "task.T0": 1.5}})
-    for _ in range(30):
-        *_, info = env.step(np.array([1.0], np.float32))
-    assert info["valid"] == (info["peak_tip_deflection"] <= 0.01 * 3.5 and abs(info["tip_v"]) <= 0.035) or not info["valid"]
+    cfg = env.unwrapped.config
+    limit = cfg.limits.valid_deflection * cfg.plant.beam.length  # [m]
+    flags, small_after_loss = [], False
+    for k in range(40):
+        *_, term, _, info = env.step(np.array([1.0 if k < 5 else -1.0 if k < 10 else 0.0], np.float32))
+        assert not term and not info["diverged"] and info["t"] <= 1.5
+        assert info["valid"] == (info["peak_tip_deflection"] <= limit), (k, info["peak_tip_deflection"])
+        small_after_loss |= bool(flags and not flags[-1] and abs(info["tip_v"]) < limit)
+        flags.append(bool(info["valid"]))
+    assert flags[0] and not flags[-1], "the slew must cross the limit for the test to mean anything"
+    assert flags == sorted(flags, reverse=True)  # True ... True False ... False: never regained
+    assert small_after_loss  # the tip came back inside the limit while the flag stayed False
     env.reset(seed=0, options={"params": {"task.psi0": 0.3, "task.T0": 1.5}})
     *_, info = env.step(np.array([0.0], np.float32))
-    assert info["valid"]
+    assert info["valid"] and info["peak_tip_deflection"] == 0.0
 
 
 def test_impulse_disturbance_excites_the_beam_at_rest():

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -9,11 +10,11 @@ import numpy as np
 import pytest
 
 from rotbeam_env.cli import main
-from rotbeam_env.envs.core import METRICS
 from rotbeam_env.envs.config import load_env_config
+from rotbeam_env.envs.core import METRICS
 from rotbeam_env.evaluate import EvaluationError, evaluate, mean_ci
 
-ENV = "rotbeam_env/SlewFlexible-v0"
+ENV = "rotbeam_env/SlewFlexible-v1"
 
 
 class Zero:
@@ -32,7 +33,7 @@ class PD:
 
 @pytest.fixture(scope="module")
 def short():
-    """SlewFlexible-v0 with a 0.5 s settling window (113 control intervals)."""
+    """SlewFlexible-v1 with a 0.5 s settling window (113 control intervals)."""
     return load_env_config("slew_flexible", {"settle": 0.5})
 
 
@@ -88,16 +89,31 @@ def test_doing_nothing_leaves_the_target_error_and_no_vibration():
     np.testing.assert_array_equal(m["final_angle_error"], res.target)
     for k in ("final_rate_error", "residual_rms", "residual_peak", "peak_tip_deflection", "peak_root_strain"):
         np.testing.assert_array_equal(m[k], 0.0)
-    assert res.counts() == {"episodes": 4, "diverged": 0, "valid": 4, "success": 0}
+    assert res.counts() == {"episodes": 4, "diverged": 0, "valid": 4, "success": 0, "never_settled": 4}
+    assert np.isinf(m["settling_time"]).all()  # the angle error never enters its tolerance
     assert res.summary()["final_angle_error"]["mean"] == pytest.approx(np.mean(res.params["task.psi0"]))
 
 
-def test_interval_contains_the_mean_and_shrinks_with_more_episodes(short, pd4):
+def test_interval_is_the_t_interval_of_the_episodes_and_shrinks_with_more_episodes(short, pd4):
+    """Each metric's interval is scipy's Student-t interval of its non-diverged episodes' values."""
+    from scipy import stats
+
     many = evaluate(short, PD(), 16, 11, batch=16, progress=False)
     few, lots = pd4.summary(), many.summary()
-    for k in METRICS:
-        for s in (few, lots):
-            assert s[k]["ci_low"] < s[k]["mean"] < s[k]["ci_high"]
+    for res, s in ((pd4, few), (many, lots)):
+        ok = ~res.diverged
+        for k in METRICS:
+            x = res.metrics[k][res.settled if k == "settling_time" else ok]  # settling: over the settled ones
+            assert s[k]["n"] == x.size
+            if x.size == 0:
+                assert math.isnan(s[k]["mean"])
+                continue
+            assert s[k]["mean"] == pytest.approx(x.mean(), rel=1e-12)
+            if np.ptp(x) == 0.0:  # a metric without spread (e.g. 0 for every episode): a zero-width interval
+                assert s[k]["ci_low"] == s[k]["ci_high"] == pytest.approx(x[0])
+                continue
+            low, high = stats.t.interval(0.95, x.size - 1, loc=x.mean(), scale=stats.sem(x))
+            assert (s[k]["ci_low"], s[k]["ci_high"]) == pytest.approx((low, high), rel=1e-9, abs=1e-15)
     # metrics driven by the drawn parameters (the residual ones depend mostly on the random tip impulse,
     # p = 0.5, whose 4-episode spread can be small by chance)
     for k in ("final_angle_error", "peak_tip_deflection", "peak_root_strain"):
@@ -113,13 +129,26 @@ def test_mean_ci_is_student_t():
     assert np.isnan(mean_ci([1.0])["ci_low"])
 
 
+def test_mean_ci_covers_a_known_mean_at_its_level():
+    """4000 samples of 5 normal values of known mean: the 95 % interval covers it 95 % of the time
+    (3 binomial standard deviations, 0.010; a normal-quantile interval would cover 88 %)."""
+    rng = np.random.default_rng(20240601)
+    x = rng.normal(2.0, 0.7, size=(4000, 5))
+    hits = np.array([(d := mean_ci(row))["ci_low"] <= 2.0 <= d["ci_high"] for row in x])
+    assert abs(hits.mean() - 0.95) < 3 * np.sqrt(0.95 * 0.05 / hits.size)
+    d90 = np.array([(d := mean_ci(row, level=0.9))["ci_low"] <= 2.0 <= d["ci_high"] for row in x])
+    assert abs(d90.mean() - 0.90) < 3 * np.sqrt(0.90 * 0.10 / d90.size)
+
+
 def test_save_writes_metrics_npz_and_plot(tmp_path, pd4):
     paths = pd4.save(tmp_path / "out")
     assert [p.name for p in paths] == ["metrics.json", "episodes.npz", "tip_bands.png"]
     data = json.loads((tmp_path / "out" / "metrics.json").read_text())
     for k in METRICS:
         assert set(data[k]) >= {"mean", "ci_low", "ci_high"}
-        assert data[k]["mean"] == pytest.approx(float(np.mean(pd4.metrics[k])))
+        x = pd4.metrics[k][pd4.settled] if k == "settling_time" else pd4.metrics[k]
+        # (no settled episode: no mean, written as null)
+        assert data[k]["mean"] == (pytest.approx(float(np.mean(x))) if x.size else None)
     assert data["counts"]["episodes"] == data["episodes"] == 4 and data["seed"] == 11
     assert "policy" in data and "env" in data
     with np.load(tmp_path / "out" / "episodes.npz") as z:

@@ -10,12 +10,11 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from rotbeam_env.fem import modal
+from conftest import EB, PAPER, cantilever
 from rotbeam_env.config import load_config
+from rotbeam_env.fem import modal
 from rotbeam_env.fem.model import stiffness
 from rotbeam_env.simulate import model_from_config, springs
-
-from conftest import EB, PAPER, cantilever
 
 TWO_PI = 2.0 * math.pi
 

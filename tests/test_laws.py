@@ -165,8 +165,8 @@ def test_integrals_of_rates(case):
         for t in np.linspace(0.0, horizon(law), 7)[1:]:
             edges = np.concatenate([kinks[kinks < t], [t]])
             pieces = list(zip(edges[:-1], edges[1:]))
-            ddot = sum(quad(lambda s: one.evaluate(s)[2][0], a, b, epsabs=1e-12, epsrel=1e-11)[0] for a, b in pieces)
-            dot = sum(quad(lambda s: one.evaluate(s)[1][0], a, b, epsabs=1e-12, epsrel=1e-11)[0] for a, b in pieces)
+            ddot = sum(quad(lambda s, one=one: one.evaluate(s)[2][0], a, b, epsabs=1e-12, epsrel=1e-11)[0] for a, b in pieces)
+            dot = sum(quad(lambda s, one=one: one.evaluate(s)[1][0], a, b, epsabs=1e-12, epsrel=1e-11)[0] for a, b in pieces)
             psi, psi_dot, _ = one.evaluate(t)
             start = one.evaluate(0.0, side="right")[1][0]  # 0, except for the constant-speed start-up shock
             assert start + ddot == pytest.approx(psi_dot[0], rel=1e-9, abs=1e-10), (case, i, t)
@@ -196,7 +196,7 @@ def test_batch_equals_loop_of_singles(case):
 @pytest.mark.parametrize("case", CASES)
 def test_rest_before_start_and_after_end(case):
     law = build(case)
-    for k, v in enumerate(law.evaluate(np.array([-3.0, -1e-12, -1.0])[: law.batch_size])):
+    for v in law.evaluate(np.array([-3.0, -1e-12, -1.0])[: law.batch_size]):
         np.testing.assert_array_equal(v, 0.0)
     end = law.end_of_manoeuvre()
     if np.all(np.isfinite(end)):
@@ -315,9 +315,9 @@ def test_hold_law_is_the_constant_acceleration_polynomial():
 def test_chained_hold_intervals_reproduce_eq38_in_the_integrator():
     """Eq. 38 as three zero-order-hold intervals (set_law(continuous=True) at t = 2, 4) equals the eq38 law run directly."""
     from rotbeam_env.config import load_config
-    from rotbeam_env.solver.stepper import Stepper, modal_system
     from rotbeam_env.laws import make_law
     from rotbeam_env.simulate import model_from_config, probes, springs, step_size
+    from rotbeam_env.solver.stepper import Stepper, modal_system
 
     cfg = load_config(overrides=["beam.elements=6"])
     model = model_from_config(cfg)

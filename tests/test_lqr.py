@@ -4,10 +4,11 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+import scipy.linalg
 from scipy.integrate import solve_ivp
 
 import rotbeam_env  # noqa: F401  (registers the environments)
-from agents.lqr import make_lqr, reduced_model
+from agents.lqr import dlqr, make_lqr, reduced_model
 from agents.policies import make_policy
 from rotbeam_env.envs import randomize
 from rotbeam_env.envs.config import load_env_config
@@ -41,8 +42,43 @@ def test_zoh_matches_direct_integration(cfg):
     # the hub part is the plant's exact update psi += psi' dt + u dt^2 / 2, psi' += u dt
     assert disc[0] == pytest.approx(z0[0] + z0[1] * rm.dt + 0.5 * u * rm.dt**2, rel=1e-12)
     assert disc[1] == pytest.approx(z0[1] + u * rm.dt, rel=1e-12)
-    # the modes are those of the environment's nominal plant (first frequency 13.3 rad/s)
-    assert rm.omega[0] == pytest.approx(13.3457, rel=1e-3)
+    # the modes are those of the environment's nominal plant: K phi = omega^2 M phi with the mean hub springs,
+    # solved here by scipy's generalised symmetric eigensolver (the package uses a Cholesky reduction)
+    from rotbeam_env.fem import assembly
+    from rotbeam_env.simulate import model_from_config
+
+    model = model_from_config(cfg.plant)
+    mean = randomize.means(cfg, model.k_auto)
+    K = np.array(model.K0[0])
+    K[model.index(0, assembly.V), model.index(0, assembly.V)] += mean["hub.k_v"]
+    K[model.index(0, assembly.THETA), model.index(0, assembly.THETA)] += mean["hub.k_theta"]
+    w2 = scipy.linalg.eigh(K, model.M[0], eigvals_only=True)
+    # (the stiff hub springs, 10^2 max K_ii, leave the low eigenvalues ~1e-8 of rounding: eps * omega_max^2 / omega_1^2)
+    np.testing.assert_allclose(rm.omega, np.sqrt(w2[: rm.k]), rtol=1e-6)
+    # and near the Euler-Bernoulli cantilever's 1.8751^2 sqrt(EI / (rhoA L^4)) (shear, rotary inertia, springs)
+    EI, rhoA, L = float(model.constants.EI[0, 0]), float(model.rhoA[0]), cfg.plant.beam.length
+    assert rm.omega[0] == pytest.approx(1.875104**2 * np.sqrt(EI / (rhoA * L**4)), rel=5e-3)
+    # the continuous model's poles: the hub's double integrator and each mode's -c/2 +- i sqrt(omega^2 - c^2/4)
+    poles = np.sort_complex(np.linalg.eigvals(rm.F))
+    expected = np.concatenate([[0.0, 0.0], -rm.c / 2 + 1j * np.sqrt(rm.omega**2 - rm.c**2 / 4),
+                               -rm.c / 2 - 1j * np.sqrt(rm.omega**2 - rm.c**2 / 4)])
+    np.testing.assert_allclose(poles, np.sort_complex(expected), atol=1e-6 * rm.omega.max())
+
+
+def test_dlqr_scalar_closed_form_and_riccati_residual(lqr):
+    """Scalar x+ = a x + b u: P solves b^2 P^2 + (r (1 - a^2) - q b^2) P - q r = 0, K = a b P / (r + b^2 P)."""
+    a, b, q, r = 1.2, 0.5, 2.0, 0.3
+    K, P = dlqr(np.array([[a]]), np.array([[b]]), np.array([[q]]), np.array([[r]]))
+    beta = r * (1 - a**2) - q * b**2
+    P_exact = (-beta + np.sqrt(beta**2 + 4 * b**2 * q * r)) / (2 * b**2)
+    assert P[0, 0] == pytest.approx(P_exact, rel=1e-10)
+    assert K[0, 0] == pytest.approx(a * b * P_exact / (r + b**2 * P_exact), rel=1e-10)
+    assert abs(a - b * K[0, 0]) < 1.0  # the unstable open loop (a > 1) is stabilised
+    # the policy's gain on the reduced model: P solves the discrete algebraic Riccati equation
+    A, B, Q, R, P = lqr.model.A, lqr.model.B, lqr.Q, lqr.R, lqr.P
+    residual = A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A) + Q - P
+    assert np.abs(residual).max() <= 1e-8 * np.abs(P).max()
+    np.testing.assert_allclose(lqr.K, np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A), rtol=1e-10)
 
 
 def test_closed_loop_is_stable_and_beats_feedforward_on_the_reduced_model(lqr):

@@ -7,11 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from rotbeam_env.fem import assembly
-
-from rotbeam_env.fem import element
-from rotbeam_env.fem.assembly import THETA, U, V
+from conftest import EB, PAPER, cantilever
 from rotbeam_env.config import load_config, section_properties
+from rotbeam_env.fem import assembly, element
+from rotbeam_env.fem.assembly import THETA, U, V
 from rotbeam_env.fem.model import (
     build_model,
     centrifugal_load,
@@ -21,8 +20,6 @@ from rotbeam_env.fem.model import (
     tangent,
     tangential_load,
 )
-
-from conftest import EB, PAPER, cantilever
 
 
 def free_dof_kind(model):

@@ -8,9 +8,9 @@ import pytest
 
 from rotbeam_env.config import load_config
 from rotbeam_env.laws import make_law
+from rotbeam_env.simulate import ValidityWarning, model_from_config, simulate, springs
 from rotbeam_env.uq.montecarlo import MonteCarloResult, chunk_path, run_monte_carlo
 from rotbeam_env.uq.probability import ProbabilityModel, RandomVariable
-from rotbeam_env.simulate import ValidityWarning, model_from_config, simulate, springs
 
 T_END, DT_OUT, N = 0.3, 0.01, 12
 

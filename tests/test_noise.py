@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rotbeam_env.envs.core import Core
 from rotbeam_env.envs.config import load_env_config
+from rotbeam_env.envs.core import Core
 from rotbeam_env.envs.noise import NoiseBlocks
 from rotbeam_env.envs.vector_env import RotbeamVectorEnv
 

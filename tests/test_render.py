@@ -10,9 +10,9 @@ import pytest
 from PIL import Image
 
 import rotbeam_env  # noqa: F401  (registers the environments)
-from rotbeam_env.fem import assembly
 from rotbeam_env.envs import render
 from rotbeam_env.envs.render import BEAM_COLOR, MAGNIFY, Renderer
+from rotbeam_env.fem import assembly
 
 ENV_ID = "rotbeam_env/SlewFlexible-v0"
 
@@ -196,9 +196,9 @@ def test_env_human_mode_shows_each_step_in_one_window(monkeypatch):
     """With a window backend, render_mode='human' opens one window, shows in it after reset and
     after each step exactly the frame rgb_array gives, makes a new one if the user closed it, and
     closes it with the env (a recording backend stands in for a screen: tests/window_backend.py)."""
-    import matplotlib.pyplot as plt
-
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
 
     monkeypatch.syspath_prepend(str(Path(__file__).parent))
     import window_backend

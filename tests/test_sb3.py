@@ -123,9 +123,39 @@ def test_termination_is_not_a_time_limit():
     assert np.all(rew < -50)
 
 
-def test_tiny_ppo_run_completes():
-    venv = make_sb3_env(FAST, 2, 0, max_episode_steps=10)
-    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0, device="cpu")
-    model.learn(32)
-    assert model.num_timesteps >= 32
-    venv.close()
+def _tiny_ppo(seed: int) -> PPO:
+    venv = make_sb3_env(FAST, 2, seed, max_episode_steps=10)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=seed, device="cpu")
+    model.learn(32)  # one rollout of 16 steps x 2 envs, through an episode end (10 steps)
+    return model
+
+
+def _parameters(model: PPO) -> np.ndarray:
+    return np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()])
+
+
+def test_tiny_ppo_learns_on_the_environment_s_own_transitions():
+    """PPO's rollout holds the env's observations for the actions it took (replayed here on a fresh
+    adapter: the same seeds, the same clipping to the action space, the same reset at the episode end),
+    its update changes the policy, and a run is reproducible from its seed."""
+    before = _parameters(PPO("MlpPolicy", make_sb3_env(FAST, 2, 0, max_episode_steps=10), seed=0, device="cpu"))
+    model = _tiny_ppo(0)
+    assert model.num_timesteps == 32
+    buf = model.rollout_buffer
+    if buf.generator_ready:  # the update flattened the buffer to (n_envs * n_steps, ...), env-major
+        observations, actions = (a.reshape(2, buf.buffer_size, -1).swapaxes(0, 1) for a in (buf.observations, buf.actions))
+    else:
+        observations, actions = buf.observations, buf.actions
+    replay = make_sb3_env(FAST, 2, 0, max_episode_steps=10)
+    obs, ends = replay.reset(), 0
+    space = replay.action_space
+    for k in range(buf.buffer_size):
+        np.testing.assert_array_equal(obs, observations[k], err_msg=f"step {k}")
+        assert np.array_equal(buf.episode_starts[k], np.full(2, k in (0, 10)))  # SB3's flags of the env's dones
+        obs, _, done, _ = replay.step(np.clip(actions[k], space.low, space.high))
+        ends += int(done.sum())
+    assert ends == 2  # both episodes were truncated at 10 steps
+    after = _parameters(model)
+    assert not np.allclose(after, before)  # the gradient step moved the policy
+    np.testing.assert_array_equal(after, _parameters(_tiny_ppo(0)))
+    assert not np.array_equal(after, _parameters(_tiny_ppo(1)))

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from rotbeam_env.section.constants import SectionProperties, box_section, box_shear_coefficient, direct_section
 from rotbeam_env.section.laminate import closed_section_wall, laminate_abd, reduced_stiffness, transformed_stiffness
 from rotbeam_env.section.materials import MATERIALS, Ply, get_material
-from rotbeam_env.section.constants import SectionProperties, box_section, box_shear_coefficient, direct_section
 
 AS4 = MATERIALS["AS4/3501"]
 E = 2e-3  # wall thickness of the paper's box [m]

@@ -71,6 +71,22 @@ def test_bad_inputs_are_refused():
         sobol_indices(lambda X: X[:3, 0], ["x"], [(0, 1)], 64, 0)
 
 
+def test_linear_model_through_a_probability_model_has_its_variance_shares():
+    """Y = sum c_i X_i with X from the study laws (gamma V1, uniform V3, V5): S1_i = ST_i = c_i^2 var X_i / var Y,
+    var X_i = (delta_i mean_i)^2 for both laws (Eqs. 33-34)."""
+    from rotbeam_env.uq.probability import ProbabilityModel
+
+    prob = ProbabilityModel.from_spec({"V1": {"mean": 1e6, "delta": 0.2}, "V3": {"mean": 0.1, "delta": 0.3},
+                                       "V5": {"mean": 2.0, "delta": 0.1}})
+    c = np.array([1e-6, 4.0, 0.5])
+    var = (c * np.array([0.2 * 1e6, 0.3 * 0.1, 0.1 * 2.0])) ** 2
+    share = var / var.sum()  # 0.04, 0.0144, 0.01 over 0.0644: 0.62, 0.22, 0.16
+    res = sobol_indices(lambda X: X @ c, prob.names, prob.from_unit, 4096, 3)["Y0"]
+    for j, v in enumerate(prob.names):
+        assert abs(res[v]["S1"] - share[j]) < 0.03, (v, res[v]["S1"], share[j])
+        assert abs(res[v]["ST"] - share[j]) < 0.03, (v, res[v]["ST"], share[j])
+
+
 def test_study_sensitivity_on_a_tiny_study_is_finite_and_reproducible(tiny_study):
     path = tiny_study()
     res = study_sensitivity(path, n_base=8, seed=2)
@@ -85,8 +101,25 @@ def test_study_sensitivity_on_a_tiny_study_is_finite_and_reproducible(tiny_study
     assert again["indices"] == res["indices"]
 
 
+def test_tiny_study_peak_is_driven_by_the_kinematic_variables_in_the_quasi_static_ratio(tiny_study):
+    """Eq. 39 with T0 = 0.3 s, 18 periods of the first mode (59 Hz): the beam follows the hub quasi-statically,
+    so the peak tip deflection is proportional to the peak hub acceleration psi0 pi^2 / T0^2 (times a constant).
+    To first order in delta, ln peak = ln psi0 - 2 ln T0 + const: with equal dispersions of V6 = psi0 and
+    V5 = T0 the variance splits 1 : 4, S(V6) = 0.2, S(V5) = 0.8, additively (S1 = ST); the clamping angle V3
+    enters only through the centrifugal load's small tangential part. The paper's finding (kinematic
+    parameters dominate the geometric ones, Figs. 8-9) in numbers."""
+    res = study_sensitivity(tiny_study(), n_base=256, seed=0)["indices"]["peak_abs_tip_v"]
+    for k in ("S1", "ST"):
+        assert abs(res["V5"][k] - 0.8) < 0.05, (k, res["V5"])
+        assert abs(res["V6"][k] - 0.2) < 0.03, (k, res["V6"])
+        assert abs(res["V3"][k]) < 0.005, (k, res["V3"])
+
+
 def test_one_at_a_time_on_a_tiny_study(tiny_study):
-    res = one_at_a_time(tiny_study(), samples=4, seed=1)
+    """Alone, the clamping angle barely moves the tip history; psi0 scales it (linear response); T0 also
+    shifts the phase of the residual vibration, the largest pointwise spread."""
+    res = one_at_a_time(tiny_study(), samples=16, seed=1)
     assert set(res) == {"V3", "V5", "V6"}
     for v in res.values():
-        assert v["std_mean"] > 0 and v["band_width_mean"] > 0 and math.isfinite(v["band_width_mean"])
+        assert v["std_mean"] > 0 and math.isfinite(v["band_width_mean"]) and v["band_width_mean"] > v["std_mean"]
+    assert res["V3"]["std_mean"] < 0.05 * res["V6"]["std_mean"] < 0.05 * res["V5"]["std_mean"]

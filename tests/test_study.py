@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rotbeam_env.config import ConfigError
-from rotbeam_env.uq.study import STUDIES_DIR, list_studies, load_study, report, run_study
+from rotbeam_env.uq.study import list_studies, load_study, report, run_study
 
 PAPER_FIGURES = {"fig3", "fig4", "fig5", "fig6a", "fig6b", "fig7", "fig8", "fig9a", "fig9b"}
 

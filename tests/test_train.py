@@ -7,8 +7,8 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from agents.trained import PolicyLoadError, load_policy  # noqa: E402
 from agents.train import TrainingError, env_config_of, load_hyperparams, train  # noqa: E402
+from agents.trained import PolicyLoadError, load_policy  # noqa: E402
 
 FLEX = "rotbeam_env/SlewFlexible-v0"
 TINY = {
@@ -101,8 +101,40 @@ def test_model_that_does_not_match_the_env(tmp_path):
         load_policy(tmp_path / "nowhere", measured)
 
 
-def test_shipped_hyperparameters_are_valid():
-    for algo in ("ppo", "sac"):
-        for env_id in ("rotbeam_env/SlewFlexible-v0", "rotbeam_env/Slew-v0", "rotbeam_env/Eq38-v0"):
-            hp = load_hyperparams(algo, env_id)
-            assert hp["n_envs"] >= 1
+def _held(model, name):
+    """A hyperparameter as SB3 holds it: a schedule at the start of training, a TrainFreq's frequency."""
+    v = getattr(model, name)
+    if callable(v):  # SB3 turns constants into schedules (clip_range, learning_rate's lr_schedule twin)
+        v = v(1.0)
+    return getattr(v, "frequency", v)  # train_freq: TrainFreq(frequency, unit)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+@pytest.mark.parametrize("env_id", ["rotbeam_env/SlewFlexible-v0", "rotbeam_env/Slew-v0", "rotbeam_env/Eq38-v0"])
+def test_shipped_hyperparameters_reach_the_trained_model(tmp_path, algo, env_id):
+    """A one-rollout run with the shipped file: the saved model holds every algorithm argument of the file,
+    the policy its policy_kwargs, the normalisation its `normalize`, the env its env_kwargs and wrapper."""
+    import pickle
+
+    from stable_baselines3 import PPO, SAC
+
+    from agents.train import ZOO_KEYS, _parse, residual_spec
+
+    hp = load_hyperparams(algo, env_id)
+    out = tmp_path / "run"
+    train(algo, env_id, timesteps=1, seed=0, out=out, n_envs=1, eval_episodes=1, eval_freq=10**9, progress=False)
+    model = {"ppo": PPO, "sac": SAC}[algo].load(str(out / "model.zip"), device="cpu")
+    args = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
+    assert args, "the file sets algorithm arguments"
+    for k, v in args.items():
+        assert _held(model, k) == pytest.approx(v), (k, _held(model, k), v)
+    for k, v in _parse(hp.get("policy_kwargs", "dict()")).items():
+        assert model.policy_kwargs[k] == v, k
+    with open(out / "vecnormalize.pkl", "rb") as f:
+        norm = pickle.load(f)
+    for k, v in _parse(hp["normalize"]).items():
+        assert getattr(norm, k) == v, k
+    run = yaml.safe_load((out / "run.yaml").read_text())
+    assert run["residual"] == residual_spec(hp)
+    for k, v in ((hp.get("env_kwargs") or {}).get("config") or {}).get("reward", {}).items():
+        assert run["env_config"]["reward"][k] == pytest.approx(v), k

@@ -1,9 +1,10 @@
-# rotbeam_env/SlewFlexible-v0: rest-to-rest slewing of a slender composite arm whose first bending
-# frequency is 2.1 Hz, so that vibration suppression is a real problem (README "Environments").
+# rotbeam_env/SlewFlexible-v1: rest-to-rest slewing of a slender composite arm whose first bending
+# frequency is 2.1 Hz, so that vibration suppression is a real problem (docs/environments.md).
+# v1 is v0 (slew_flexible_v0.yaml) on the converged plant: 6 elements, averaged membrane, rtol 1e-4.
 # 3.5 m long [0/0] AS4/3501 box, 10 x 30 mm mid-line, 1 mm wall, in-plane bending along the 10 mm side.
 # The Eq. 39 law at T0 = 1.5 s leaves a residual tip vibration as large as its manoeuvre peak;
-# psi0 = 0.3 rad keeps the peaks near 1 % of the length (the validated range, physics.md §5).
-name: SlewFlexible-v0
+# psi0 = 0.3 rad keeps the peaks near 1 % of the length (the validated range, docs/model.md).
+name: SlewFlexible-v1
 plant:
   file: ../paper.yaml
   set:
@@ -16,7 +17,7 @@ plant:
     - section.wall=0.001
     - section.layup=[0, 0]
     - integrator.dt=0.02
-    - integrator.rtol=1.0e-4   # the end-of-step solve's error well under 1 % of the 20 ms step's truncation error (README "Environments")
+    - integrator.rtol=1.0e-4   # the end-of-step solve's error well under 1 % of the 20 ms step's truncation error (docs/environments.md)
 task: {kind: slew, psi0: 0.3, T0: 1.5}
 randomize:
   hub.k_v: {law: gamma, delta: 0.05}

@@ -1,5 +1,5 @@
 # Fig. 3: mean-square convergence (Eq. 37) of the Eq. 38 study, delta 0.05 in V1..V4
-# Means from the paper (physics.md §11); springs 'auto' = 10^2 max K_ii of the mean model.
+# Means from the paper (docs/studies.md); springs 'auto' = 10^2 max K_ii of the mean model.
 name: fig3
 description: "Fig. 3: mean-square convergence (Eq. 37) of the Eq. 38 study, delta 0.05 in V1..V4"
 config: ../paper.yaml      # the beam, relative to this file

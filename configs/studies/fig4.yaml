@@ -1,5 +1,5 @@
 # Fig. 4: Eq. 38, delta 0.05 in V1..V4, 98 % band
-# Means from the paper (physics.md §11); springs 'auto' = 10^2 max K_ii of the mean model.
+# Means from the paper (docs/studies.md); springs 'auto' = 10^2 max K_ii of the mean model.
 name: fig4
 description: "Fig. 4: Eq. 38, delta 0.05 in V1..V4, 98 % band"
 config: ../paper.yaml      # the beam, relative to this file

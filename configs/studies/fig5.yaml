@@ -1,5 +1,5 @@
 # Fig. 5: Eq. 38, delta 0.1 in V1..V4, 98 % band
-# Means from the paper (physics.md §11); springs 'auto' = 10^2 max K_ii of the mean model.
+# Means from the paper (docs/studies.md); springs 'auto' = 10^2 max K_ii of the mean model.
 name: fig5
 description: "Fig. 5: Eq. 38, delta 0.1 in V1..V4, 98 % band"
 config: ../paper.yaml      # the beam, relative to this file

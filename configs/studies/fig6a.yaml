@@ -1,5 +1,5 @@
 # Fig. 6(a): Eq. 38, only V3 (clamping angle) random, delta 0.05, 98 % band
-# Means from the paper (physics.md §11); springs 'auto' = 10^2 max K_ii of the mean model.
+# Means from the paper (docs/studies.md); springs 'auto' = 10^2 max K_ii of the mean model.
 name: fig6a
 description: "Fig. 6(a): Eq. 38, only V3 (clamping angle) random, delta 0.05, 98 % band"
 config: ../paper.yaml      # the beam, relative to this file

@@ -1,5 +1,5 @@
 # Fig. 7: Eq. 39, delta 0.02 in V1, V2, V3, V5, V6, 95 % band
-# Means from the paper (physics.md §11); springs 'auto' = 10^2 max K_ii of the mean model.
+# Means from the paper (docs/studies.md); springs 'auto' = 10^2 max K_ii of the mean model.
 name: fig7
 description: "Fig. 7: Eq. 39, delta 0.02 in V1, V2, V3, V5, V6, 95 % band"
 config: ../paper.yaml      # the beam, relative to this file

@@ -1,5 +1,5 @@
 # Fig. 8: Eq. 39, delta 0.05 in V1, V2, V3, V5, V6, 95 % band (and its detail)
-# Means from the paper (physics.md §11); springs 'auto' = 10^2 max K_ii of the mean model.
+# Means from the paper (docs/studies.md); springs 'auto' = 10^2 max K_ii of the mean model.
 name: fig8
 description: "Fig. 8: Eq. 39, delta 0.05 in V1, V2, V3, V5, V6, 95 % band (and its detail)"
 config: ../paper.yaml      # the beam, relative to this file

@@ -1,5 +1,5 @@
 # Fig. 9(b): Eq. 39, V5 and V6 random, delta 0.05, 95 % band
-# Means from the paper (physics.md §11); springs 'auto' = 10^2 max K_ii of the mean model.
+# Means from the paper (docs/studies.md); springs 'auto' = 10^2 max K_ii of the mean model.
 name: fig9b
 description: "Fig. 9(b): Eq. 39, V5 and V6 random, delta 0.05, 95 % band"
 config: ../paper.yaml      # the beam, relative to this file

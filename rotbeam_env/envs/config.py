@@ -1,9 +1,10 @@
 """Typed configuration of the control environments (configs/envs/*.yaml): plant, task, randomisation, reward.
 
 Units SI. The plant is a simulator Config (rotbeam_env.config); everything else is the control
-task of product.md: the manoeuvre, the control interval and its largest hub acceleration, the
+task (docs/environments.md): the manoeuvre, the control interval and its largest hub acceleration, the
 settling window, the random parameters (dotted keys, gamma or uniform laws), sensor noise and
-tip impulses, reward weights, and the limits that end or flag an episode.
+tip impulses, reward weights, and the limits that end or flag an episode. The parts (task, control,
+reward, disturbance, limits) are in `config_parts`; the random parameters and the whole are here.
 """
 from __future__ import annotations
 
@@ -17,53 +18,32 @@ from typing import Any
 import yaml
 
 from rotbeam_env.config import Config, ConfigError, apply_overrides, load_config
+from rotbeam_env.envs.config_parts import (  # noqa: F401
+    NOISE_SIGNALS,
+    TASK_KINDS,
+    TERMINATION_RULES,
+    ControlConfig,
+    DisturbanceConfig,
+    LimitsConfig,
+    RewardConfig,
+    TaskConfig,
+    _fields,
+    _positive,
+)
 from rotbeam_env.resources import config_path
 
-#: Random parameters that need the model rebuilt per sample (the section); the hub springs and
-#: the clamping angle are arguments of the modal system; the task keys set the manoeuvre.
+#: Random parameters that need the model rebuilt per sample (the section, the tip payload); the hub
+#: springs and the clamping angle are arguments of the modal system; the task keys set the manoeuvre.
 HUB_KEYS = ("hub.k_v", "hub.k_theta", "beam.clamp_angle")
-TASK_KEYS = ("task.A", "task.psi0", "task.T0")
+TASK_KEYS = ("task.A", "task.psi0", "task.T0", "task.T0_ratio")
 SECTION_PREFIX = "section."
-TASK_KINDS = ("eq38", "slew")
+PAYLOAD_KEYS = ("payload.mass", "payload.inertia")
 OBSERVATION_MODES = ("measured", "full")
-TERMINATION_RULES = ("bound", "none")
-NOISE_SIGNALS = ("angle_error", "rate", "tip_v", "tip_v_dot", "root_strain")
+#: The measured observation's entries, in order (docs/environments.md): the default selection.
+MEASURED = ("angle_error", "rate", "time_left", "tip_v", "tip_v_dot", "root_strain", "target", "T0", "last_action")
+#: Every signal `observation.signals` can select: the measured ones and the optional tip accelerometer.
+SIGNALS = MEASURED + ("tip_accel",)
 DELTA_MAX = 1.0 / math.sqrt(3.0)  # uniform support stays on one side of 0; Soize's gamma bound
-
-
-def _positive(key: str, value: Any, *, zero: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{key} = {value!r} is not admissible: must be a number") from None
-    ok = math.isfinite(v) and (v >= 0.0 if zero else v > 0.0)
-    if not ok:
-        raise ConfigError(f"{key} = {value!r} is not admissible: must be a finite number {'>= 0' if zero else '> 0'}")
-    return v
-
-
-def _fields(obj, values: Mapping[str, Any], where: str) -> dict:
-    names = [f.name for f in dataclasses.fields(obj)]
-    for k in values:
-        if k not in names:
-            raise ConfigError(f"unknown key {where}.{k}; valid keys: {', '.join(names)}")
-    return dict(values)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class TaskConfig:
-    """The manoeuvre: `eq38` (A [rad/s^2], ends at 4 s, target 4 A) or `slew` (psi0 [rad] in T0 [s])."""
-
-    kind: str = "slew"
-    A: float = 5.0  # Eq. 38 acceleration amplitude [rad/s^2]
-    psi0: float = 2.0  # target angle [rad]
-    T0: float = 2.0  # manoeuvre time [s]
-
-    def __post_init__(self) -> None:
-        if self.kind not in TASK_KINDS:
-            raise ConfigError(f"task.kind = {self.kind!r} is not admissible: must be one of {', '.join(TASK_KINDS)}")
-        for k in ("A", "psi0", "T0"):
-            object.__setattr__(self, k, _positive(f"task.{k}", getattr(self, k)))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -71,7 +51,8 @@ class Dispersion:
     """A random parameter: mean = its configured value; `delta` = std / |mean|.
 
     gamma (positive parameters, Eq. 33): shape 1/delta^2, scale delta^2 mean, 0 < delta <= 1/sqrt(3);
-    uniform (bounded ones, Eq. 34): on mean (1 -+ sqrt(3) delta), 0 <= delta < 1/sqrt(3)."""
+    uniform (bounded ones, Eq. 34): on mean (1 -+ sqrt(3) delta), 0 <= delta < 1/sqrt(3); a payload key
+    (which admits 0: no payload) may take delta = 1/sqrt(3), the support [0, 2 mean]."""
 
     key: str
     law: str
@@ -81,9 +62,11 @@ class Dispersion:
         if self.law not in ("gamma", "uniform"):
             raise ConfigError(f"randomize.{self.key}.law = {self.law!r} is not admissible: must be gamma or uniform")
         d = _positive(f"randomize.{self.key}.delta", self.delta, zero=True)
-        ok = 0.0 < d <= DELTA_MAX if self.law == "gamma" else d < DELTA_MAX
+        zero_ok = self.key in PAYLOAD_KEYS
+        ok = 0.0 < d <= DELTA_MAX if self.law == "gamma" else d <= DELTA_MAX if zero_ok else d < DELTA_MAX
         if not ok:
-            rule = "0 < delta <= 1/sqrt(3)" if self.law == "gamma" else "0 <= delta < 1/sqrt(3)"
+            rule = ("0 < delta <= 1/sqrt(3)" if self.law == "gamma" else
+                    "0 <= delta <= 1/sqrt(3)" if zero_ok else "0 <= delta < 1/sqrt(3)")
             raise ConfigError(f"randomize.{self.key}.delta = {self.delta!r} is not admissible: the {self.law} law needs {rule}")
         object.__setattr__(self, "delta", d)
 
@@ -92,88 +75,8 @@ class Dispersion:
         if self.law == "gamma":
             return 0.0, math.inf
         a, b = mean * (1 - math.sqrt(3) * self.delta), mean * (1 + math.sqrt(3) * self.delta)
-        return min(a, b), max(a, b)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class ControlConfig:
-    dt: float = 0.01  # control interval (zero-order hold) [s]
-    max_accel: float = 10.0  # hub angular acceleration at action +1 [rad/s^2]
-    record_dt: float = 0.0  # sub-sampling of the tip inside an interval for the metrics [s]; 0: dt
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "dt", _positive("control.dt", self.dt))
-        object.__setattr__(self, "max_accel", _positive("control.max_accel", self.max_accel))
-        r = _positive("control.record_dt", self.record_dt, zero=True)
-        r = self.dt if r == 0.0 else r
-        m = self.dt / r
-        if abs(m - round(m)) > 1e-9 or round(m) < 1:
-            raise ConfigError(f"control.record_dt = {self.record_dt!r} is not admissible: must divide control.dt = {self.dt}")
-        object.__setattr__(self, "record_dt", r)
-
-    @property
-    def substeps(self) -> int:
-        return int(round(self.dt / self.record_dt))
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class RewardConfig:
-    """Weights of the reward terms (rotbeam_env.envs.rewards), each applied to a signal scaled to order one."""
-
-    vibration: float = 1.0  # (tip_v / v_scale)^2, all the time
-    position: float = 1.0  # (angle error / angle scale)^2, after T0
-    rate: float = 1.0  # (hub rate / rate scale)^2, after T0
-    effort: float = 0.01  # action^2
-    divergence: float = 100.0  # once, when the episode is terminated by divergence
-    final: float = 0.0  # (angle error^2 + rate^2), scaled, once at the episode's last interval
-    # what a diverged episode is charged besides `divergence`: "bound", a bound on every cost the
-    # episode could still have accrued (rewards.termination_bound), so that ending an episode by
-    # divergence never pays; "none", nothing (the v0 environments' rule)
-    termination: str = "bound"
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            if f.name != "termination":
-                object.__setattr__(self, f.name, _positive(f"reward.{f.name}", getattr(self, f.name), zero=True))
-        if self.termination not in TERMINATION_RULES:
-            raise ConfigError(f"reward.termination = {self.termination!r} is not admissible: must be one of "
-                              f"{', '.join(TERMINATION_RULES)}")
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class DisturbanceConfig:
-    """Sensor noise (std, in units of each signal's scale) and a random tip force impulse."""
-
-    noise: Mapping[str, float] = field(default_factory=dict)  # signal -> std [-] relative to its scale
-    impulse_probability: float = 0.0  # chance per episode of one tip impulse during the manoeuvre [-]
-    impulse: float = 0.0  # largest |impulse| [N s] (uniform in [-impulse, impulse])
-
-    def __post_init__(self) -> None:
-        noise = {}
-        for k, v in dict(self.noise or {}).items():
-            if k not in NOISE_SIGNALS:
-                raise ConfigError(f"unknown key disturbance.noise.{k}; signals: {', '.join(NOISE_SIGNALS)}")
-            noise[k] = _positive(f"disturbance.noise.{k}", v, zero=True)
-        object.__setattr__(self, "noise", noise)
-        p = _positive("disturbance.impulse_probability", self.impulse_probability, zero=True)
-        if p > 1:
-            raise ConfigError(f"disturbance.impulse_probability = {p!r} is not admissible: must be in [0, 1]")
-        object.__setattr__(self, "impulse_probability", p)
-        object.__setattr__(self, "impulse", _positive("disturbance.impulse", self.impulse, zero=True))
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class LimitsConfig:
-    valid_deflection: float = 0.01  # |tip_v| / L above which info["valid"] turns False [-] (physics.md §5)
-    max_deflection: float = 0.1  # |tip_v| / L above which the episode ends as diverged [-]
-    observation_bound: float = 100.0  # observations are clipped to [-bound, bound] [-]
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, _positive(f"limits.{f.name}", getattr(self, f.name)))
-        if self.max_deflection <= self.valid_deflection:
-            raise ConfigError(f"limits.max_deflection = {self.max_deflection} is not admissible: must exceed "
-                              f"limits.valid_deflection = {self.valid_deflection}")
+        lo, hi = min(a, b), max(a, b)
+        return (max(lo, 0.0), hi) if self.key in PAYLOAD_KEYS else (lo, hi)  # (no rounding below 0)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -185,16 +88,35 @@ class EnvConfig:
     randomize: tuple[Dispersion, ...] = ()
     control: ControlConfig = field(default_factory=ControlConfig)
     settle: float = 1.0  # settling window after the manoeuvre [s]
-    observation: str = "measured"
+    observation: str = "measured"  # the mode; YAML also {mode: MODE, signals: [NAME, ...]}
+    signals: tuple[str, ...] = MEASURED  # the observed signals, in this order (SIGNALS)
     reward: RewardConfig = field(default_factory=RewardConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)
+    # radius of gyration k [m] of the tip payload: J_p = m_p k^2 for the plant and every episode's
+    # drawn mass (a solid disc of radius r: k = r / sqrt(2)); None: payload.inertia as configured
+    payload_gyration: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "settle", _positive("settle", self.settle))
         if self.observation not in OBSERVATION_MODES:
             raise ConfigError(f"observation = {self.observation!r} is not admissible: must be one of {', '.join(OBSERVATION_MODES)}")
+        self._check_signals()
         keys = [d.key for d in self.randomize]
+        if self.task.T0_ratio is not None and "task.T0" in keys:
+            raise ConfigError("randomize.task.T0: the manoeuvre time follows task.T0_ratio here (randomise that)")
+        if self.task.T0_ratio is None and "task.T0_ratio" in keys:
+            raise ConfigError("randomize.task.T0_ratio: set task.T0_ratio (its mean) first")
+        if self.task.T0_ratio is not None and self.support("task.T0_ratio")[0] < 1.0:
+            raise ConfigError(f"randomize.task.T0_ratio reaches {self.support('task.T0_ratio')[0]:.4g}: its support "
+                              "must stay >= 1 (use the uniform law with mean (1 - sqrt(3) delta) >= 1)")
+        if self.payload_gyration is not None:
+            k = _positive("payload_gyration", self.payload_gyration, zero=True)
+            if "payload.inertia" in keys:
+                raise ConfigError("randomize.payload.inertia: the inertia follows payload.mass through payload_gyration")
+            object.__setattr__(self, "payload_gyration", k)
+            m = float(self.plant.payload.mass)
+            object.__setattr__(self, "plant", apply_overrides(self.plant, [f"payload.inertia={m * k * k!r}"]))
         for d in self.randomize:
             self.mean(d.key)  # raises on unknown keys
             if d.key in TASK_KEYS and d.key != "task.A" and self.task.kind == "eq38":
@@ -206,9 +128,29 @@ class EnvConfig:
         if len(set(keys)) != len(keys):
             raise ConfigError(f"randomize: a key is given twice in {keys}")
 
+    def _check_signals(self) -> None:
+        sig = (self.signals,) if isinstance(self.signals, str) else tuple(self.signals)
+        bad = [x for x in sig if x not in SIGNALS]
+        if bad or not sig or len(set(sig)) != len(sig):
+            why = f"unknown {bad}" if bad else "empty" if not sig else "a signal is given twice"
+            raise ConfigError(f"observation.signals = {list(sig)} is not admissible ({why}): choose distinct names "
+                              f"among {', '.join(SIGNALS)}")
+        object.__setattr__(self, "signals", sig)
+        if self.disturbance.noise.get("tip_accel", 0.0) > 0 and "tip_accel" not in sig:
+            raise ConfigError("disturbance.noise.tip_accel: the tip accelerometer is not in observation.signals")
+
     # -- derived quantities ------------------------------------------------------------------
+    def min_time(self, psi0):
+        """The bang-bang rest-to-rest time 2 sqrt(psi0 / control.max_accel) [s] of targets psi0 [rad]."""
+        return 2.0 * (psi0 / self.control.max_accel) ** 0.5
+
     def mean(self, key: str) -> float:
-        """Configured (mean) value of a randomisable key; springs 'auto' resolve later (model.k_auto)."""
+        """Configured (mean) value of a randomisable key; springs 'auto' resolve later (model.k_auto).
+        With task.T0_ratio, task.T0 is the nominal T0_ratio min_time(psi0) of the means."""
+        if key == "task.T0_ratio" and self.task.T0_ratio is None:
+            raise ConfigError("task.T0_ratio is not set: the manoeuvre time is task.T0")
+        if key == "task.T0" and self.task.T0_ratio is not None:
+            return self.task.T0_ratio * self.min_time(self.task.psi0)
         if key in TASK_KEYS:
             return float(getattr(self.task, key.split(".")[1]))
         if key in ("hub.k_v", "hub.k_theta"):
@@ -216,6 +158,8 @@ class EnvConfig:
             return math.inf if v == "auto" else float(v) if v != "rigid" else 0.0
         if key == "beam.clamp_angle":
             return float(self.plant.beam.clamp_angle)
+        if key in PAYLOAD_KEYS:
+            return float(self.plant.get(key))
         if key.startswith(SECTION_PREFIX):
             if key.startswith("section.material."):
                 from rotbeam_env.section.materials import get_material
@@ -232,18 +176,33 @@ class EnvConfig:
             if not isinstance(v, (int, float)) or isinstance(v, bool):
                 raise ConfigError(f"randomize: {key} = {v!r} is not a number and cannot be random")
             return float(v)
-        raise ConfigError(f"randomize: key {key!r} cannot be random: use {', '.join(HUB_KEYS + TASK_KEYS)} or a "
-                          "numeric section.* key (e.g. section.material.E1)")
+        usable = ", ".join(HUB_KEYS + TASK_KEYS + PAYLOAD_KEYS)
+        raise ConfigError(f"randomize: key {key!r} cannot be random: use {usable} or a numeric section.* key "
+                          "(e.g. section.material.E1)")
 
     @property
     def section_keys(self) -> tuple[str, ...]:
         return tuple(d.key for d in self.randomize if d.key.startswith(SECTION_PREFIX))
 
+    @property
+    def payload_keys(self) -> tuple[str, ...]:
+        """The random payload keys (payload.mass, payload.inertia), in PAYLOAD_KEYS order."""
+        random = {d.key for d in self.randomize}
+        return tuple(k for k in PAYLOAD_KEYS if k in random)
+
+    @property
+    def model_keys(self) -> tuple[str, ...]:
+        """The random keys that need the model built per sample: the section's and the payload's."""
+        return self.section_keys + self.payload_keys
+
     def dispersion(self, key: str) -> Dispersion | None:
         return next((d for d in self.randomize if d.key == key), None)
 
     def support(self, key: str) -> tuple[float, float]:
-        """Range a task parameter can take (its mean if it is not random)."""
+        """Range a task parameter can take (its mean if it is not random); T0 from T0_ratio's and psi0's."""
+        if key == "task.T0" and self.task.T0_ratio is not None:
+            (r0, r1), (p0, p1) = self.support("task.T0_ratio"), self.support("task.psi0")
+            return r0 * self.min_time(p0), r1 * self.min_time(p1)
         m = self.mean(key)
         d = self.dispersion(key)
         return (m, m) if d is None else d.bounds(m) if d.law == "uniform" else (0.0, math.inf)
@@ -255,7 +214,7 @@ class EnvConfig:
             return 4.0
         hi = self.support("task.T0")[1]
         if not math.isfinite(hi):
-            raise ConfigError("randomize.task.T0 must use the uniform law (a bounded manoeuvre time)")
+            raise ConfigError("randomize.task.T0, T0_ratio and psi0 must use the uniform law (a bounded manoeuvre time)")
         return hi
 
     @property
@@ -274,7 +233,7 @@ class EnvConfig:
         if not isinstance(data, Mapping):
             raise ConfigError(f"an env config must be a mapping, got {data!r}")
         data = dict(data)
-        valid = [f.name for f in dataclasses.fields(cls)] + ["name", "description", "id"]
+        valid = [f.name for f in dataclasses.fields(cls) if f.name != "signals"] + ["name", "description", "id"]
         for k in data:
             if k not in valid:
                 raise ConfigError(f"unknown key {k!r} in env config; valid keys: {', '.join(valid)}")
@@ -307,9 +266,15 @@ class EnvConfig:
                 raise ConfigError(f"randomize.{key} must be {{law: gamma|uniform, delta: D}}, got {spec!r}")
             disp.append(Dispersion(key=str(key), law=spec.get("law", "gamma"), delta=spec["delta"]))
         kw["randomize"] = tuple(disp)
-        for k in ("settle", "observation"):
+        for k in ("settle", "observation", "payload_gyration"):
             if k in data:
                 kw[k] = data[k]
+        obs = kw.get("observation")
+        if isinstance(obs, Mapping):  # {mode: measured | full, signals: [...]}
+            if set(obs) - {"mode", "signals"}:
+                raise ConfigError(f"observation: unknown key(s) {sorted(set(obs) - {'mode', 'signals'})}; valid: mode, signals")
+            kw["observation"] = obs.get("mode", "measured")
+            kw["signals"] = obs.get("signals", MEASURED)
         return cls(**kw)
 
     def to_dict(self) -> dict:
@@ -320,8 +285,10 @@ class EnvConfig:
             "plant": self.plant.to_dict(), "task": plain(self.task),
             "randomize": {d.key: {"law": d.law, "delta": d.delta} for d in self.randomize},
             "control": {k: v for k, v in plain(self.control).items()}, "settle": self.settle,
-            "observation": self.observation, "reward": plain(self.reward), "disturbance": plain(self.disturbance),
-            "limits": plain(self.limits),
+            "observation": self.observation if self.signals == MEASURED else
+            {"mode": self.observation, "signals": list(self.signals)},
+            "reward": plain(self.reward), "disturbance": plain(self.disturbance), "limits": plain(self.limits),
+            "payload_gyration": self.payload_gyration,
         }
 
 

@@ -6,24 +6,22 @@ passed in (the env's np_random).
 """
 from __future__ import annotations
 
-
 import numpy as np
 
 from rotbeam_env.envs import kernels as kernels_env
-
-from rotbeam_env.envs import randomize
-
-from rotbeam_env.envs import rewards
+from rotbeam_env.envs import randomize, rewards
+from rotbeam_env.envs.config import MEASURED, EnvConfig
 from rotbeam_env.envs.noise import NoiseBlocks
-from rotbeam_env.envs.config import EnvConfig
 from rotbeam_env.envs.plant import Plant, fibre_distance
+from rotbeam_env.fem import corotational
 
-#: Observation entries of the measured mode, in order (product.md "Observation").
-MEASURED = ("angle_error", "rate", "time_left", "tip_v", "tip_v_dot", "root_strain", "target", "T0", "last_action")
+__all__ = ["Core", "FULL_MODES", "MEASURED", "METRICS"]  # (MEASURED: the measured observation's entries)
+
 #: Modes whose tip contributions (displacement, velocity) the "full" mode adds.
 FULL_MODES = 4
-#: Reward-independent metrics (product.md "Metrics"), one value per episode.
-METRICS = ("final_angle_error", "final_rate_error", "residual_rms", "residual_peak", "peak_tip_deflection", "peak_root_strain")
+#: Reward-independent metrics (docs/agents.md), one value per episode.
+METRICS = ("final_angle_error", "final_rate_error", "residual_rms", "residual_peak", "peak_tip_deflection",
+           "peak_root_strain", "settling_time", "constraint_violations")
 
 
 def _finite(x: np.ndarray) -> np.ndarray:
@@ -52,12 +50,16 @@ class Core:
         self.last_action = np.zeros(self.B)
         self._obs_task = np.zeros((self.B, 2))  # the task's observation entries, set at reset
         self.signals = np.zeros((self.B, 3))  # tip_v [m], tip_v_dot [m/s], root_strain [-] at the interval end
+        self.tip_accel = np.zeros(self.B)  # [m/s^2] the backward difference of tip_v_dot at the interval end
         self.impulse_t = np.full(self.B, np.inf)  # when the tip impulse comes [s]
         self.impulse_J = np.zeros(self.B)  # its size [N s]
         self.diverged = np.zeros(self.B, bool)
         self.started = np.zeros(self.B, bool)
-        # running metric accumulators, (B,) each
-        self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs")}
+        # running metric accumulators, (B,) each; "settled": since when the tip and the hub have stayed
+        # inside the settling tolerances [s] (inf: not now); the co-rotational validity record
+        self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs",
+                                                "settled", "violations", "max_axial", "max_chord_rotation")}
+        self._corotational = cfg.plant.model.strain == "corotational" and cfg.plant.model.nonlinear
         self._noise = None  # NoiseBlocks, made with the noise columns (_scales' caller)
         self._no_noise = np.zeros((0, 0))  # (kernels_env.observe's stand-ins for no noise, no modal entries)
         self._no_modes = np.zeros((self.B, 0))
@@ -82,18 +84,29 @@ class Core:
         self.mode_tip = np.abs(Phi[self.plant.model.tip_v, :k])  # nominal tip amplitude per unit eta
         self.mode_w = self.plant.stepper.system.omega[0, :k]
         self._signal_scales = np.array([self.v_s, self.vdot_s, self.eps_s])
-        # noisy observation entries in the order of the config's noise table (the order of the draws)
-        noisy = [(MEASURED.index(name), std) for name, std in cfg.disturbance.noise.items() if std > 0]
+        self.adot_s = self.v_s * self.w1**2  # tip acceleration scale [m/s^2]
+        # the row both observation paths build: MEASURED, the accelerometer if selected, the modal
+        # entries of the "full" mode; the observation is the selected signals' columns of it
+        self._accel = "tip_accel" in cfg.signals
+        row = MEASURED + (("tip_accel",) if self._accel else ())
+        self._row_size = len(row) + (2 * self.mode_tip.size if cfg.observation == "full" else 0)
+        cols = [row.index(name) for name in cfg.signals] + list(range(len(row), self._row_size))
+        self._cols = None if cols == list(range(self._row_size)) else np.array(cols, int)
+        # noisy entries in the order of the config's noise table (the order of the draws); an entry
+        # left out of the observation is drawn all the same, so that the draws do not depend on it
+        noisy = [(row.index(name), std) for name, std in cfg.disturbance.noise.items() if std > 0]
         self._noise_cols = np.array([c for c, _ in noisy], int)
         self._noise_std = np.array([std for _, std in noisy], float)
         m = int(np.ceil(cfg.control.dt / cfg.control.record_dt - 1e-9)) + 1
         self._rec_offsets = cfg.control.record_dt * np.arange(1, m + 1)[:, None]  # recording instants in an interval
         self._t_last = cfg.max_episode_steps * cfg.control.dt - 1e-9  # the last interval ends here [s]
         self._max_v = cfg.limits.max_deflection * p.beam.length  # tip deflection that ends an episode [m]
+        lim = cfg.limits
+        self._settle_tol = (lim.settle_tip * L, lim.settle_angle, lim.strain_allowable)  # [m, rad, -]
 
     @property
     def obs_size(self) -> int:
-        return len(MEASURED) + (2 * self.mode_tip.size if self.cfg.observation == "full" else 0)
+        return self._row_size if self._cols is None else self._cols.size
 
     # -- reset ----------------------------------------------------------------------------------------
     def reset(self, idx, rngs, params: dict | None = None) -> None:
@@ -112,6 +125,7 @@ class Core:
             p = randomize.check_params(self.cfg, self.k_auto, params, n)
         else:
             p = randomize.draw_each(self.cfg, self.k_auto, [rngs[i] for i in idx], self._laws)
+            p.update(randomize.derive(self.cfg, p))
         for k, v in p.items():
             self.params[k][idx] = v
         self.plant.reset(idx, p)
@@ -123,6 +137,7 @@ class Core:
         self.t[idx] = 0.0
         self.last_action[idx] = 0.0
         self.signals[idx] = 0.0
+        self.tip_accel[idx] = 0.0
         self.diverged[idx] = False
         self.started[idx] = True
         d = self.cfg.disturbance
@@ -136,6 +151,8 @@ class Core:
     def _zero_metrics(self, idx) -> None:
         for v in self.m.values():
             v[idx] = 0.0
+        # at rest at psi = 0: inside the tolerances from the start only if the target is
+        self.m["settled"][idx] = np.where(np.abs(self.target[idx]) <= self._settle_tol[1], 0.0, np.inf)
 
     # -- step ------------------------------------------------------------------------------------------
     def step(self, action: np.ndarray):
@@ -150,8 +167,18 @@ class Core:
             self.plant.impulse(i, self.impulse_J[i])
             self.impulse_t[i] = np.inf
         before = self.plant.failed.copy()
+        hub0 = (self.plant.psi, self.plant.omega)  # the interval's start (advance rebinds, never writes, them)
+        vdot0 = self.signals[:, 1].copy() if self._accel else None  # (_interval_end writes the signals)
         rec = self.plant.advance(cfg.control.max_accel * action)  # (m, B, 3)
-        newly = self._interval_end(rec, before)
+        newly = self._interval_end(rec, before, hub0)
+        if self._accel:  # tip acceleration: backward difference over the last recording step
+            vdot0 = rec[-2, :, 1] if rec.shape[0] > 1 else vdot0
+            a = _finite((rec[-1, :, 1] - vdot0) / cfg.control.record_dt)
+            self.tip_accel = np.where(self.diverged, self.tip_accel, a)  # (kept once diverged, as the signals)
+        if self._corotational:  # the element strains of the interval's end state (fem.corotational)
+            strain, rotation = corotational.validity(self.plant.model, self.plant.q())
+            self.m["max_axial"] = np.maximum(self.m["max_axial"], _finite(strain))
+            self.m["max_chord_rotation"] = np.maximum(self.m["max_chord_rotation"], _finite(rotation))
         self.t = self.t + dt
         self.last_action = action.copy()
         r = rewards.reward(
@@ -171,19 +198,25 @@ class Core:
             )
         return r, newly
 
-    def _interval_end(self, rec: np.ndarray, failed_before: np.ndarray) -> np.ndarray:
+    def _interval_end(self, rec: np.ndarray, failed_before: np.ndarray, hub0) -> np.ndarray:
         """The bookkeeping of an interval that started at self.t, from its recorded instants rec
-        (m, B, 3): divergence (a failed solve, a non-finite record, a tip beyond limits.max_deflection),
-        the signals at its end (kept at their last values once diverged: finite by construction),
-        and the running metrics. Returns the episodes that diverged in it, (B,). Compiled where the
-        integrator's kernels are (`kernels_env.interval_end`, the same arithmetic per episode)."""
+        (m, B, 3) and the hub's (psi, psi') (B,) each at its start (psi'' = plant.accel over it):
+        divergence (a failed solve, a non-finite record, a tip beyond limits.max_deflection), the
+        signals at its end (kept at their last values once diverged: finite by construction), and the
+        running metrics, settling and strain violations included. Returns the episodes that diverged
+        in it, (B,). Compiled where the integrator's kernels are (`kernels_env.interval_end`, the same
+        arithmetic per episode)."""
         m = self.m
+        tol_v, tol_e, allow = self._settle_tol
+        psi0, w0 = hub0
+        a = self.plant.accel
         if self.plant.stepper._compiled:  # the bookkeeping follows the integrator's path
             newly = np.empty(self.B, bool)
             kernels_env.interval_end(rec, self.t, self._rec_offsets[: rec.shape[0], 0], self.T0,
                                      float(self.cfg.settle), self._max_v, self.plant.failed, failed_before,
                                      self.diverged, self.signals, m["peak_tip"], m["peak_strain"], m["res_sq"],
-                                     m["res_time"], m["res_peak"], m["max_abs"], newly)
+                                     m["res_time"], m["res_peak"], m["max_abs"], newly, self.target, psi0, w0, a,
+                                     tol_v, tol_e, allow, m["settled"], m["violations"])
             return newly
         end = rec[-1]
         bad = (self.plant.failed & ~failed_before) | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > self._max_v)
@@ -203,6 +236,18 @@ class Core:
         m["res_time"] += settling.sum(0)
         m["res_peak"] = np.maximum(m["res_peak"], sv.max(0))
         m["max_abs"] = np.maximum(m["max_abs"], av.max(0))
+        # settling: the first instant of the last run inside both tolerances (inf while outside);
+        # hub angle at the recorded instants exactly, under the interval's constant acceleration
+        tau = self._rec_offsets[: rec.shape[0]]
+        e = np.abs(self.target - (psi0 + w0 * tau + 0.5 * a * tau**2))
+        out = (av > tol_v) | (e > tol_e)  # (m, B)
+        s = np.where(np.isinf(m["settled"]), t_rec[0], m["settled"])  # (if inside throughout)
+        if out.any():
+            k = rec.shape[0] - 1 - np.argmax(out[::-1], 0)  # the last instant outside
+            after = np.where(k + 1 < rec.shape[0], t_rec[np.minimum(k + 1, rec.shape[0] - 1), np.arange(self.B)], np.inf)
+            s = np.where(out.any(0), after, s)
+        m["settled"] = s
+        m["violations"] += (ae > allow).any(0)  # control intervals, not instants
         return newly
 
     # -- outputs ---------------------------------------------------------------------------------------
@@ -220,44 +265,51 @@ class Core:
                 noise = self._noise.draw(rngs, idx)
             else:
                 noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
-        extra = self._mode_entries()
+        extra = self._extra_entries()
         b = self.cfg.limits.observation_bound
         if self.plant.stepper._compiled:  # one compiled call, the same arithmetic (kernels_env.observe)
-            out = np.empty((idx.size, self.obs_size), np.float32)
+            out = np.empty((idx.size, self._row_size), np.float32)
             kernels_env.observe(idx, self.target, self.plant.psi, self.plant.omega, self.T0, self.t, self.signals,
                                 self._signal_scales, self._obs_task, self.last_action, self.psi_s, self.rate_s,
                                 self.T_s, self._noise_cols, self._noise_std,
                                 self._no_noise if noise is None else noise,
                                 self._no_modes if extra is None else extra, float(b), out)
-            return out
-        obs = np.empty((self.B, self.obs_size))
+            return out if self._cols is None else out[:, self._cols]
+        obs = np.empty((self.B, self._row_size))
         obs[:, 0] = (self.target - self.plant.psi) / self.psi_s
         obs[:, 1] = self.plant.omega / self.rate_s
         obs[:, 2] = (self.T0 - self.t) / self.T_s
         obs[:, 3:6] = self.signals / self._signal_scales  # finite (step)
         obs[:, 6:8] = self._obs_task  # target / psi_s, T0 / T_s: fixed over an episode
         obs[:, 8] = self.last_action
+        if extra is not None:
+            obs[:, len(MEASURED):] = extra
         if noise is not None:
             if idx.size == self.B:  # (every episode, in order: a slice, not a fancy-index scatter)
                 obs[:, self._noise_cols] += self._noise_std * noise
             else:
                 obs[idx[:, None], self._noise_cols] += self._noise_std * noise
-        if extra is not None:
-            obs[:, len(MEASURED):] = extra
         out = _finite(obs[idx] if idx.size < self.B else obs)
-        return np.clip(out, -b, b, out=out).astype(np.float32)
+        out = np.clip(out, -b, b, out=out).astype(np.float32)
+        return out if self._cols is None else out[:, self._cols]
 
-    def _mode_entries(self) -> np.ndarray | None:
-        """The "full" observation's modal tip entries (B, 2 k), or None (the measured observation)."""
-        if self.cfg.observation != "full":
-            return None
-        st = self.plant.stepper
-        k = self.mode_tip.size
-        return np.concatenate([st.eta[:, :k] * self.mode_tip / self.v_s,
-                               st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)], axis=1)
+    def _extra_entries(self) -> np.ndarray | None:
+        """The row's entries after MEASURED (B, e): the scaled tip acceleration if observed, then the
+        "full" observation's modal tip entries (2 k); None if there are none."""
+        parts = [self.tip_accel[:, None] / self.adot_s] if self._accel else []
+        if self.cfg.observation == "full":
+            st = self.plant.stepper
+            k = self.mode_tip.size
+            parts += [st.eta[:, :k] * self.mode_tip / self.v_s, st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)]
+        return np.concatenate(parts, axis=1) if parts else None
 
     def metrics(self) -> dict[str, np.ndarray]:
-        """The reward-independent metrics of product.md so far, each (B,) [rad, rad/s, m, m, m, -]."""
+        """The reward-independent metrics (docs/agents.md) so far, each (B,) [rad, rad/s, m, m, m, -, s, -].
+
+        settling_time: from the reset to the first recorded instant after which |tip_v| <= settle_tip L
+        and |psi* - psi| <= settle_angle have held until now; inf for an episode outside them now (one
+        that never settled) or diverged. constraint_violations: the control intervals with
+        |root strain| > limits.strain_allowable at a recorded instant."""
         m = self.m
         return {
             "final_angle_error": np.abs(self.target - self.plant.psi),
@@ -266,6 +318,8 @@ class Core:
             "residual_peak": m["res_peak"].copy(),
             "peak_tip_deflection": m["peak_tip"].copy(),
             "peak_root_strain": m["peak_strain"].copy(),
+            "settling_time": np.where(self.diverged, np.inf, m["settled"]),
+            "constraint_violations": m["violations"].copy(),
         }
 
     def info(self, copy: bool = True) -> dict[str, np.ndarray]:
@@ -278,8 +332,15 @@ class Core:
             tip_v=self.signals[:, 0], tip_v_dot=self.signals[:, 1], root_strain=self.signals[:, 2],
             diverged=self.diverged,
         )
+        if self._accel:
+            out["tip_accel"] = self.tip_accel
         if copy:
             out = {k: v.copy() for k, v in out.items()}
-        out["valid"] = (self.m["max_abs"] <= self.cfg.limits.valid_deflection * L) & ~self.diverged
+        lim = self.cfg.limits
+        if self._corotational:  # exact for any rigid motion: what must stay small is the elements' own strain
+            ok = (self.m["max_axial"] <= lim.valid_strain) & (self.m["max_chord_rotation"] <= lim.valid_rotation)
+        else:  # the moderate-rotation energies: a deflection limit (docs/model.md)
+            ok = self.m["max_abs"] <= lim.valid_deflection * L
+        out["valid"] = ok & ~self.diverged
         out.update(self.metrics())
         return out

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-
 from pathlib import Path
 from typing import Any
 
@@ -10,8 +9,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rotbeam_env.envs.core import METRICS, Core
 from rotbeam_env.envs.config import EnvConfig, load_env_config
+from rotbeam_env.envs.core import METRICS, Core
 
 
 def resolve_config(config: EnvConfig | str | Path | dict | None, default: str) -> EnvConfig:
@@ -45,7 +44,7 @@ class RotbeamEnv(gym.Env):
     ## Description
 
     A thin-walled composite box beam is clamped, through two hub springs and at an angle alpha,
-    to a hub that the controller drives kinematically (Piovan & Sampaio; `physics.md` is the
+    to a hub that the controller drives kinematically (Piovan & Sampaio; docs/model.md is the
     model: the shear-deformable, geometrically non-linear finite-element beam of Eq. 28). The task
     is rest-to-rest positioning: turn the hub from psi = 0 to the target psi* by the manoeuvre
     time T0 and leave the beam at rest there, vibrating as little as possible.
@@ -80,6 +79,11 @@ class RotbeamEnv(gym.Env):
     `observation: full` appends the tip contributions of the first four modes (displacement and
     velocity, 8 more entries): the modal state, for research. `disturbance.noise` adds Gaussian
     noise (std relative to the scale) to the angle, rate, tip and strain signals.
+    `observation: {mode: measured, signals: [NAME, ...]}` observes only the named signals, in that
+    order: the entries above by name (`angle_error`, `rate`, `time_left`, `tip_v`, `tip_v_dot`,
+    `root_strain`, `target`, `T0`, `last_action`) and `tip_accel`, a tip accelerometer (the lateral
+    acceleration in the beam frame, the backward difference of the tip velocity over `control.record_dt`,
+    scaled by 1 % of L times omega_1^2). The string forms `measured` and `full` are all nine entries.
 
     ## Rewards
 
@@ -98,29 +102,92 @@ class RotbeamEnv(gym.Env):
     `limits.max_deflection` L: `info["diverged"] = True` (never an exception mid-rollout).
     Truncated by the registered time limit, the longest manoeuvre plus `settle` seconds.
     `info["valid"]` turns False once |v(L)| exceeds `limits.valid_deflection` L (the model's
-    accurate range, physics.md §5).
+    accurate range, docs/model.md); on the co-rotational model (`model.strain: corotational`, exact for
+    any rigid motion) once an element's axial strain exceeds `limits.valid_strain` or its end rotation
+    relative to its chord `limits.valid_rotation`, at the control intervals' ends.
 
     ## Information
 
     `info` echoes the parameters used (`task.*`, `hub.k_v`, `hub.k_theta`, `beam.clamp_angle`,
-    random section keys), physical signals (`t`, `psi`, `psi_dot`, `tip_v` [m], `tip_v_dot`,
-    `root_strain`), flags and the running reward-independent metrics of product.md
-    (`final_angle_error`, `final_rate_error`, `residual_rms`, `residual_peak`,
-    `peak_tip_deflection`, `peak_root_strain`).
+    random section and payload keys, and the derived `task.T0`, `payload.inertia`), physical signals
+    (`t`, `psi`, `psi_dot`, `tip_v` [m], `tip_v_dot`, `root_strain`, `tip_accel` when observed),
+    flags and the running reward-independent metrics (docs/environments.md: `final_angle_error`,
+    `final_rate_error`, `residual_rms`, `residual_peak`, `peak_tip_deflection`, `peak_root_strain`,
+    `settling_time` [s]: since when |v(L)| <= `limits.settle_tip` L and |psi* - psi| <=
+    `limits.settle_angle` have held, inf while they do not or once diverged; `constraint_violations`:
+    the control intervals with |root strain| > `limits.strain_allowable` at a recorded instant).
 
     ## Arguments
 
-    `gym.make("rotbeam_env/SlewFlexible-v0", config=None, render_mode=None)`: `config` is an
+    `gym.make("rotbeam_env/SlewFlexible-v1", config=None, render_mode=None)`: `config` is an
     EnvConfig, a YAML path or name under configs/envs/, or a dict of overrides of the registered
     config `preset` (configs/envs/PRESET.yaml; e.g. `{"disturbance": {"impulse_probability": 0}}`).
 
     ## Version History
 
-    * v0: initial version. SlewFlexible-v0's plant (2026-12-13, before any release): 6 elements with
-      the element-mean membrane strain, converged to 0.2 % (it had 8 elements with the pointwise strain,
-      whose membrane locking made the non-linear response 7 % too stiff; benchmarks/mesh.py). Its
-      end-of-step solve to rtol 1e-4 instead of 1e-6 (2026-12-13, before any release): the solve's
-      error, 5.5e-5 of the peak, is 0.3 % of the 20 ms step's own (README "Environments").
+    Every version stays registered (rotbeam_env.envs.registration.ENVS), so that results and
+    policies made on one are run again on it; a trained policy records the id it was trained on, and
+    rotbeam_env.evaluate warns when it is evaluated on another.
+
+    * v0: initial version (Eq38-v0, Slew-v0, SlewFlexible-v0). SlewFlexible-v0's arm has 8 elements
+      with the paper's pointwise membrane strain, whose membrane locking makes the non-linear response
+      about 7 % too stiff (the Eq. 39 peak 7 % low against 32 elements; benchmarks/mesh.py), and
+      solves each step to rtol 1e-6 (configs/envs/slew_flexible_v0.yaml). The shipped policy
+      slew-flexible-ppo was trained on it.
+    * SlewFlexible-v1: the same arm, task, randomisation, reward and disturbances on the converged
+      plant: 6 elements with the element-mean membrane strain, within 0.2 % of 32 elements, and the
+      end-of-step solve to rtol 1e-4, whose error (5.5e-5 of the peak) is 0.3 % of the 20 ms step's
+      own truncation error (docs/environments.md; configs/envs/slew_flexible.yaml).
+    * SlewPayload-v0: initial version (below; configs/envs/slew_payload.yaml).
+
+    ## SlewPayload-v0
+
+    **Description.** Large, fast slews of the SlewFlexible arm (3.5 m, 0.389 kg) carrying a tip payload
+    that is drawn at every reset and not observed, on the geometrically exact co-rotational beam
+    (`model.strain: corotational`; it runs on the numpy integrator). Targets psi0 ~ U[0.5, 2] rad in
+    T0 = T0_ratio 2 sqrt(psi0 / a_max), T0_ratio ~ U[1.2, 1.8] (`task.T0_ratio`): 1.2 to 1.8 times
+    the bang-bang minimum time, so the acceleration limit binds. Payload m_p ~ U[0, 0.4] kg, a body of
+    fixed size: J_p = m_p k^2, k = `payload_gyration` = 35 mm. Over that range the first frequency
+    falls from 2.12 Hz to 0.93 Hz (a factor 2.28), so a controller tuned to one payload is detuned
+    at the others. Springs, clamping angle and ply modulus are random as on SlewFlexible.
+
+    **Action Space.** `Box(-1, 1, (1,), float32)`, the hub acceleration over `control.max_accel` = 2 rad/s^2,
+    held 20 ms.
+
+    **Observation.** `Box(-100, 100, (7,), float32)`, a real arm's sensors (`observation.signals`):
+
+    | # | observation | scale | noise (std) |
+    |---|---|---|---|
+    | 0 | angle error psi* - psi (hub encoder) | psi_s = 1.25 rad | 30 urad |
+    | 1 | hub rate psi' (encoder) | 2 psi_s / T_s = 1.05 rad/s | 0.1 mrad/s |
+    | 2 | time left T0 - t | T_s = 2.37 s | - |
+    | 3 | root bending strain c theta'(0) (strain gauge) | 4.3e-5 (1 % L static tip deflection) | 2 % |
+    | 4 | target psi* | psi_s | - |
+    | 5 | manoeuvre time T0 | T_s | - |
+    | 6 | last action | - | - |
+
+    The tip displacement and velocity are not observed; `tip_accel` (a tip accelerometer) can be
+    added to `observation.signals`.
+
+    **Rewards.** The terms above with every one a tip displacement against 1 % of L: vibration 1,
+    position ((R0 + L) psi_s / v_s)^2 = 18906 (the angle error seen at the tip), rate
+    ((R0 + L) rate_s / (v_s omega_1))^2 = 234 (the tip speed it causes against the vibration's
+    speed scale), effort 0.01, divergence 100, `termination: bound` (ending by divergence never pays).
+
+    **Starting State.** At rest at psi = 0; parameters drawn with `self.np_random` or set by
+    `reset(options={"params": {"payload.mass": m, "task.psi0": p, "task.T0_ratio": r, ...}})`.
+
+    **Episode End.** Terminated past |v(L)| > 6 % of L (21 cm) or a failed solve (the integrator's
+    end-of-step solve stops converging at 6.3-7.4 % of L on this arm); truncated after
+    T0_max + 4.5 s (405 steps), four first-mode periods of the heaviest payload after the longest
+    manoeuvre. `info["valid"]`: axial strain <= 1 %, chord-relative rotation <= 0.3 rad.
+    `settling_time`: |v(L)| <= 3.5 mm and |psi* - psi| <= 1 mrad; `constraint_violations`: root
+    strain above 2.5e-4.
+
+    **Arguments.** `gym.make("rotbeam_env/SlewPayload-v0", config=None, render_mode=None)`, `config`
+    as above (e.g. `{"observation": {"signals": [..., "tip_accel"]}}`).
+
+    **Version History.** v0: initial version.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
@@ -168,7 +235,7 @@ class RotbeamEnv(gym.Env):
         return {k: v.item() for k, v in self.core.info(copy=False).items()}
 
     def metrics(self) -> dict[str, float]:
-        """The episode's reward-independent metrics so far (product.md)."""
+        """The episode's reward-independent metrics so far (docs/environments.md)."""
         return {k: float(v[0]) for k, v in self.core.metrics().items() if k in METRICS}
 
     # -- rendering ---------------------------------------------------------------------------------

@@ -4,22 +4,20 @@ The hub acceleration is held over each control interval, so psi and psi' stay co
 are advanced exactly here, while the beam (Eq. 28) is integrated by the batched exponential
 Stepper with the `hold` law (its time origin reset to 0 every interval: Eq. 28 depends on time
 only through the law). Samples are episodes: each has its own springs, clamping angle and, when
-section keys are random, its own section (the model is then built per sample).
+section or payload keys are random, its own section and tip payload (the model is then built per sample).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from rotbeam_env.fem import assembly
-
-from rotbeam_env.fem import element
 from rotbeam_env.config import Config, section_properties
 from rotbeam_env.envs.config import EnvConfig
-from rotbeam_env.solver.stepper import Stepper, modal_system
-from rotbeam_env.laws import ConstantAcceleration
+from rotbeam_env.fem import assembly, element
 from rotbeam_env.fem.model import BeamModel, build_model
-from rotbeam_env.solver.dense import _mv
+from rotbeam_env.laws import ConstantAcceleration
 from rotbeam_env.simulate import DT_AUTO, model_from_config
+from rotbeam_env.solver.dense import _mv
+from rotbeam_env.solver.stepper import Stepper, modal_system
 
 #: Probe names, in the order of the Stepper's probe axis.
 SIGNALS = ("tip_v", "tip_v_dot", "root_strain")
@@ -63,7 +61,7 @@ class Plant:
     def __init__(self, cfg: EnvConfig, batch: int, params: dict[str, np.ndarray]):
         self.cfg, self.B = cfg, int(batch)
         self.nominal = model_from_config(cfg.plant)
-        self.per_sample = bool(cfg.section_keys)
+        self.per_sample = bool(cfg.model_keys)
         self.h = _step(cfg)
         model = self._models(params) if self.per_sample else self.nominal
         self.model = model
@@ -83,7 +81,7 @@ class Plant:
 
     # -- construction per sample --------------------------------------------------------------
     def _models(self, params: dict[str, np.ndarray]) -> BeamModel:
-        """Model with one section per sample (the random section keys applied to the plant config)."""
+        """Model with one section and payload per sample (the random section and payload keys applied)."""
         # all samples' sections at once (section.box_section broadcasts over the batch; one config
         # and one section per sample took 0.36 ms each, 23 of a 64-env reset's 58 ms)
         sections = section_properties(self.cfg.plant, {k: params[k] for k in self.cfg.section_keys})
@@ -91,7 +89,8 @@ class Plant:
         rigid = p.hub.k_v == "rigid"
         return build_model(sections=sections, length=p.beam.length, hub_radius=p.beam.hub_radius,
                            n_elem=p.beam.elements, rigid_hub=rigid, nonlinear=p.model.nonlinear, strain=p.model.strain,
-                           membrane=p.model.membrane)
+                           membrane=p.model.membrane, payload_mass=params.get("payload.mass", p.payload.mass),
+                           payload_inertia=params.get("payload.inertia", p.payload.inertia))
 
     def _system(self, model: BeamModel, params: dict[str, np.ndarray]):
         return modal_system(model, params["hub.k_v"], params["hub.k_theta"], params["beam.clamp_angle"],

@@ -15,17 +15,38 @@ from rotbeam_env.envs.config import EnvConfig
 
 
 def parameter_names(cfg: EnvConfig) -> tuple[str, ...]:
-    """Keys an episode is described by: the task's, the hub's, and every random section key."""
-    task = ("task.A",) if cfg.task.kind == "eq38" else ("task.psi0", "task.T0")
-    return task + ("hub.k_v", "hub.k_theta", "beam.clamp_angle") + cfg.section_keys
+    """Keys an episode is drawn (or set) by: the task's, the hub's, and every random section and payload key."""
+    T0 = "task.T0" if cfg.task.T0_ratio is None else "task.T0_ratio"
+    task = ("task.A",) if cfg.task.kind == "eq38" else ("task.psi0", T0)
+    return task + ("hub.k_v", "hub.k_theta", "beam.clamp_angle") + cfg.section_keys + cfg.payload_keys
+
+
+def derived_names(cfg: EnvConfig) -> tuple[str, ...]:
+    """Keys computed from the drawn ones (`derive`): T0 from T0_ratio, the payload inertia from its mass."""
+    return (("task.T0",) if cfg.task.T0_ratio is not None else ()) + \
+        (("payload.inertia",) if cfg.payload_gyration is not None else ())
+
+
+def derive(cfg: EnvConfig, p: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The derived parameters of episodes p (each (n,)): T0 = T0_ratio 2 sqrt(psi0 / max_accel) [s] and
+    J_p = m_p k^2 [kg m^2] (k = payload_gyration)."""
+    out = {}
+    if cfg.task.T0_ratio is not None:
+        out["task.T0"] = p["task.T0_ratio"] * cfg.min_time(p["task.psi0"])
+    if cfg.payload_gyration is not None:
+        m = p["payload.mass"] if "payload.mass" in p else np.full(len(next(iter(p.values()))), cfg.mean("payload.mass"))
+        out["payload.inertia"] = m * cfg.payload_gyration**2
+    return out
 
 
 def means(cfg: EnvConfig, k_auto: float) -> dict[str, float]:
-    """Mean of every parameter (springs 'auto' -> k_auto, 10^2 max K_ii; 'rigid' -> 0)."""
+    """Mean of every parameter (springs 'auto' -> k_auto, 10^2 max K_ii; 'rigid' -> 0), and the derived
+    parameters of the means (the nominal T0 and payload inertia)."""
     out = {}
     for key in parameter_names(cfg):
         m = cfg.mean(key)
         out[key] = k_auto if (key in ("hub.k_v", "hub.k_theta") and math.isinf(m)) else m
+    out.update({k: float(v[0]) for k, v in derive(cfg, {k: np.array([v]) for k, v in out.items()}).items()})
     return out
 
 
@@ -33,8 +54,9 @@ def laws(cfg: EnvConfig, k_auto: float) -> list[tuple[str, str, float, float]]:
     """Every parameter's law as (key, kind, a, b): ("fixed", m, m), ("gamma", shape, scale) or
     ("uniform", lo, hi), in the order `draw` takes them from a generator."""
     out = []
-    for key, m in means(cfg, k_auto).items():
-        d = cfg.dispersion(key)
+    mean = means(cfg, k_auto)
+    for key in parameter_names(cfg):
+        m, d = mean[key], cfg.dispersion(key)
         if d is None or d.delta == 0.0:
             out.append((key, "fixed", m, m))
         elif d.law == "gamma":  # shape 1/delta^2, scale delta^2 mean: mean m, std delta m
@@ -71,13 +93,17 @@ def check_params(cfg: EnvConfig, k_auto: float, given: Mapping, n: int = 1) -> d
     """Validate exact parameters of reset(options={"params": {...}}); missing keys take the mean.
 
     Values must be finite, positive where the parameter is (springs, section constants, task),
-    and inside the uniform support where the parameter's law is bounded; shape () or (n,).
+    >= 0 for the payload, T0_ratio >= 1, and T0 (given or derived) must fit the episode; shape () or
+    (n,). Derived parameters (`derived_names`) cannot be given; they are returned with the others.
     """
     if not isinstance(given, Mapping):
         raise ValueError(f"options['params'] must be a mapping of parameter -> value, got {given!r}")
     names = parameter_names(cfg)
     out = {}
     for key in given:
+        if key in derived_names(cfg):
+            raise ValueError(f"options['params'][{key!r}] cannot be set: it follows from "
+                             f"{'task.T0_ratio and task.psi0' if key == 'task.T0' else 'payload.mass (payload_gyration)'}")
         if key not in names:
             raise ValueError(f"options['params']: unknown parameter {key!r}; this environment's parameters are {list(names)}")
     mean = means(cfg, k_auto)
@@ -89,13 +115,19 @@ def check_params(cfg: EnvConfig, k_auto: float, given: Mapping, n: int = 1) -> d
         if not np.all(np.isfinite(v)):
             raise ValueError(f"options['params'][{key!r}] = {v.tolist()} is not admissible: must be finite")
         positive = key != "beam.clamp_angle" and not (key in ("hub.k_v", "hub.k_theta") and mean[key] == 0.0)
-        if positive and np.any(v <= 0):
+        if key in cfg.payload_keys:  # 0 is admissible: no payload
+            if np.any(v < 0):
+                raise ValueError(f"options['params'][{key!r}] = {v.tolist()} is not admissible: must be >= 0")
+        elif positive and np.any(v <= 0):
             raise ValueError(f"options['params'][{key!r}] = {v.tolist()} is not admissible: must be > 0")
-        d = cfg.dispersion(key)
-        if d is not None and d.law == "uniform" and key in ("task.T0",):
-            lo, hi = d.bounds(mean[key])
-            if np.any(v > hi * (1 + 1e-12)):
-                raise ValueError(f"options['params'][{key!r}] = {v.tolist()} is not admissible: the episode lasts "
-                                 f"{cfg.episode_time} s, so T0 must be in (0, {hi}]")
+        if key == "task.T0_ratio" and np.any(v < 1.0):
+            raise ValueError(f"options['params'][{key!r}] = {v.tolist()} is not admissible: must be >= 1 (bang-bang "
+                             "at control.max_accel is the fastest slew)")
         out[key] = v
+    out.update(derive(cfg, out))
+    if "task.T0" in out and (cfg.task.T0_ratio is not None or cfg.dispersion("task.T0") is not None):
+        hi = cfg.manoeuvre_time_max
+        if np.any(out["task.T0"] > hi * (1 + 1e-12)):
+            raise ValueError(f"options['params']: T0 = {out['task.T0'].tolist()} s is not admissible: the episode lasts "
+                             f"{cfg.episode_time} s, so T0 must be in (0, {hi}]")
     return out

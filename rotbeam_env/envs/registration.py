@@ -1,11 +1,15 @@
 """The registered environment ids, their config presets (configs/envs/) and time limits."""
 from __future__ import annotations
 
-#: Gymnasium id -> preset name (configs/envs/NAME.yaml).
+#: Gymnasium id -> preset name (configs/envs/NAME.yaml). A changed plant, task or reward is a new
+#: version of its id (the version history of rotbeam_env.envs.env.RotbeamEnv); the old versions
+#: stay registered, so that what was measured or trained on them can be run again.
 ENVS = {
     "rotbeam_env/Eq38-v0": "eq38",
     "rotbeam_env/Slew-v0": "slew",
-    "rotbeam_env/SlewFlexible-v0": "slew_flexible",
+    "rotbeam_env/SlewFlexible-v0": "slew_flexible_v0",
+    "rotbeam_env/SlewFlexible-v1": "slew_flexible",
+    "rotbeam_env/SlewPayload-v0": "slew_payload",
 }
 
 

@@ -1,6 +1,6 @@
 """Top-view drawing of the slewing beam (inertial frame) for the environments' render modes.
 
-Geometry (physics.md §4, A17): a point of the beam axis at abscissa x in [0, L] from the clamped
+Geometry (docs/model.md, frames and kinematics): a point of the beam axis at abscissa x in [0, L] from the clamped
 root, displaced by (u, v) in the beam frame, sits in the hub frame at
 
     P_R = R + T_R(alpha) (x + u, v),   R = (R0, 0),
@@ -16,20 +16,20 @@ from __future__ import annotations
 
 import shutil
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
-import numpy as np
 import matplotlib
+import numpy as np
 from matplotlib.animation import FFMpegWriter, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 from PIL import Image
 
-from rotbeam_env.fem import assembly
 from rotbeam_env.atomic import atomic_path
 from rotbeam_env.envs.config import EnvConfig
+from rotbeam_env.fem import assembly
 from rotbeam_env.fem.model import BeamModel
 
 #: Magnification of the displacements u, v in the drawing.

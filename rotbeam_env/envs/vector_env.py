@@ -7,13 +7,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from rotbeam_env.envs.config import EnvConfig
 from rotbeam_env.envs.core import Core
 from rotbeam_env.envs.env import check_action, resolve_config
-from rotbeam_env.envs.config import EnvConfig
 
 
 class RotbeamVectorEnv(VectorEnv):

@@ -2,7 +2,7 @@
 
 Element dofs q_e = {u1, v1, theta1, u2, v2, theta2}; xi = (x - x_e)/L_e in [0, 1].
 The mesh is uniform, so one set of element arrays serves every element; only the load
-vectors depend on the element's global abscissa x_e (physics.md §6.5).
+vectors depend on the element's global abscissa x_e (docs/model.md).
 Shapes: a leading axis S (size 1, or the batch size when the section varies per sample).
 """
 from __future__ import annotations
@@ -98,7 +98,7 @@ def shape_functions(xi: np.ndarray, beta: np.ndarray, Le: float) -> ShapeFunctio
 
 
 def strain_operator(sf: ShapeFunctions) -> np.ndarray:
-    """B = [N_u,x; N_v,x; N_theta,x; N_theta] (physics.md §6.3), shape (S, n_q, 4, 6).
+    """B = [N_u,x; N_v,x; N_theta,x; N_theta] (docs/model.md), shape (S, n_q, 4, 6).
 
     B q_e gives the generalised strains s = (a, c, b, t) = (u', v', theta', theta).
     """
@@ -156,7 +156,7 @@ class LoadBasis(NamedTuple):
 
 
 def element_loads(sf: ShapeFunctions, xi: np.ndarray, w: np.ndarray, Le: float, n_elem: int, rhoA, rhoI) -> LoadBasis:
-    """Load integrals with the element's global abscissa X = x_e + L_e xi (physics.md §6.5)."""
+    """Load integrals with the element's global abscissa X = x_e + L_e xi (docs/model.md)."""
     m = np.asarray(rhoA, float).reshape(-1, 1, 1)
     i = np.asarray(rhoI, float).reshape(-1, 1, 1)
     X = Le * (np.arange(n_elem)[:, None] + xi[None, :])  # (n_e, n_q)

@@ -12,7 +12,15 @@ import numpy as np
 import scipy.linalg
 
 from rotbeam_env.fem import assembly
-from rotbeam_env.fem.model import BeamModel, centrifugal_load, internal_force, stiffness, tangent, tangential_load
+from rotbeam_env.fem.model import (
+    BeamModel,
+    centrifugal_load,
+    internal_force,
+    spin_mass,
+    stiffness,
+    tangent,
+    tangential_load,
+)
 
 
 class Modes(NamedTuple):
@@ -52,20 +60,22 @@ def kinetic_axial_fraction(model: BeamModel, Phi: np.ndarray) -> np.ndarray:
 
 
 def steady_state(model: BeamModel, omega_hub: float, k_v, k_theta, alpha, *, tol: float = 1e-12, max_iter: int = 50) -> np.ndarray:
-    """Relative equilibrium at constant hub speed: (K - Omega^2 M) q + f_nl(q) = Omega^2 f_A; (B, n).
+    """Relative equilibrium at constant hub speed: (K - Omega^2 M_c) q + f_nl(q) = Omega^2 f_A; (B, n).
 
-    Newton on the consistent tangent from q = 0 (a continuation in Omega^2 for robustness).
+    M_c = `fem.model.spin_mass` (M, less its rotary part for the co-rotational energy). Newton on the
+    consistent tangent from q = 0 (a continuation in Omega^2 for robustness).
     """
     K = stiffness(model, k_v, k_theta)
+    Mc = spin_mass(model)
     fA = centrifugal_load(model, alpha)
     B = max(K.shape[0], fA.shape[0])
     q = np.zeros((B, model.n))
     for frac in (0.25, 0.5, 0.75, 1.0):
         W2 = (frac * omega_hub) ** 2
         for _ in range(max_iter):
-            R = (K - W2 * model.M) @ q[..., None]
+            R = (K - W2 * Mc) @ q[..., None]
             R = R[..., 0] + internal_force(model, q) - W2 * fA
-            KT = K - W2 * model.M + tangent(model, q)
+            KT = K - W2 * Mc + tangent(model, q)
             dq = np.linalg.solve(KT, R[..., None])[..., 0]
             q = q - dq
             if np.all(np.abs(dq).max(-1) <= tol * np.maximum(np.abs(q).max(-1), 1e-300)):
@@ -83,13 +93,13 @@ def rotating_frequencies(
 ) -> Spectrum:
     """Natural frequencies [Hz] linearised about the pre-stressed state at hub speed omega_hub [rad/s].
 
-    Tangent K_T = K + K_nl(q_s) - Omega^2 M (geometric stiffening through K_nl). With
+    Tangent K_T = K + K_nl(q_s) - Omega^2 M_c (geometric stiffening through K_nl; M_c = `spin_mass`). With
     `gyroscopic`, the Coriolis term -Omega G q' is kept: M x'' - Omega G x' + K_T x = 0 solved
     as a first-order eigenproblem; its eigenvalues come in pairs +-i omega.
     """
     q = steady_state(model, omega_hub, k_v, k_theta, alpha) if omega_hub else None
     K = stiffness(model, k_v, k_theta)
-    KT = K - omega_hub**2 * model.M + (tangent(model, q) if q is not None else 0.0)
+    KT = K - omega_hub**2 * spin_mass(model) + (tangent(model, q) if q is not None else 0.0)
     md = modes(model.M, KT)
     frac = kinetic_axial_fraction(model, md.Phi)
     freq = md.omega / (2 * np.pi)

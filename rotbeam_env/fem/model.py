@@ -2,24 +2,25 @@
 
     M q'' + (C_RD - psi' G) q' + (K - psi'^2 M - psi''/2 G) q + f_nl(q) = psi'^2 f_A - psi'' f_T
 
-(physics.md §6.6). Matrices live on the free dofs (u(0) = 0 removed; v(0), theta(0) too for a
+(docs/model.md). Matrices live on the free dofs (u(0) = 0 removed; v(0), theta(0) too for a
 rigid hub). Shapes: S is 1 or the batch size when the section itself varies per sample; B is
 the batch of samples; n the number of free dofs.
 """
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
-from rotbeam_env.fem import assembly
+from rotbeam_env.fem import assembly, corotational, element, membrane
+from rotbeam_env.fem import payload as tip_body
+from rotbeam_env.fem.strain_energy import Constants, energy, gradient, hessian
 
-from rotbeam_env.fem import element
-
-from rotbeam_env.fem import membrane
-from rotbeam_env.fem.strain_energy import Constants, gradient, hessian, energy
+#: model.strain: the paper's moderate-rotation energies (Eq. 14, all terms or its cubic part) or the
+#: geometrically exact co-rotational one (corotational.py)
+STRAINS = ("full", "cubic", "corotational")
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,11 +40,13 @@ class BeamModel:
     G: np.ndarray  # (S, n, n) gyroscopic, skew [kg]
     loads: element.LoadBasis  # each (S, n)
     constants: Constants  # each (S, 1)
-    k_auto: float  # 10^2 max_i K_ii of the assembled elastic K (physics.md §7)
+    k_auto: float  # 10^2 max_i K_ii of the assembled elastic K (docs/model.md)
     rhoA: np.ndarray  # (S,)
     point_weights: np.ndarray  # (P,) quadrature weights L_e w_q of the P points [m]
     strain_map: np.ndarray  # (S, n, 4*P): free dofs -> strains (component-major) at the P = n_e*n_q points
     membrane_average: bool = False  # model.membrane = "average": the element-mean membrane strain (membrane.py)
+    strain: str = "full"  # model.strain: "full", "cubic" (strain_energy.py) or "corotational" (corotational.py)
+    rotary_mass: np.ndarray | None = None  # (S, n, n) the J22rho part of M [kg m^2], for strain = "corotational"
 
     @property
     def Le(self) -> float:
@@ -68,6 +71,7 @@ class BeamModel:
             self, M=self.M[idx], K0=self.K0[idx], G=self.G[idx], rhoA=self.rhoA[idx], strain_map=self.strain_map[idx],
             loads=type(self.loads)(*(a[idx] for a in self.loads)),
             constants=Constants(k.EA[idx], k.EI[idx], k.EI4[idx], k.GA[idx], k.GI[idx]),
+            rotary_mass=None if self.rotary_mass is None else self.rotary_mass[idx],
         )
 
     def index(self, node: int, dof: int) -> int:
@@ -108,17 +112,30 @@ def build_model(
     nonlinear: bool = True,
     strain: str = "full",
     membrane: str = "point",
+    payload_mass=0.0,
+    payload_inertia=0.0,
 ) -> BeamModel:
     """Assemble the model for one section (SectionProperties) or a sequence of S sections.
 
+    `payload_mass` [kg], `payload_inertia` [kg m^2]: a rigid body centred on the tip node (payload.py),
+    each a number or (B,): per-sample payloads on one section make the model per sample (S = B).
+
     `membrane`: "point" (the membrane strain at every quadrature point, as the paper) or "average"
     (its element mean, a cure of membrane locking: membrane.py; needs strain = "full")."""
+    if strain not in STRAINS:
+        raise ValueError(f"model.strain = {strain!r} is not admissible: must be one of {', '.join(map(repr, STRAINS))}")
     if membrane not in ("point", "average"):
         raise ValueError(f"model.membrane = {membrane!r} is not admissible: must be 'point' or 'average'")
     if membrane == "average" and strain != "full":
         raise ValueError("model.membrane = 'average' needs model.strain = 'full' (the averaged term is the full "
                          "membrane energy (EA/2) eps^2)")
     sec = _stack(sections)
+    m_p, J_p = tip_body.admissible(payload_mass, payload_inertia)
+    S = sec["EA"].size
+    if m_p.size > 1 and S not in (1, m_p.size):
+        raise ValueError(f"payload: {m_p.size} per-sample payloads for {S} sections (must be 1 or {m_p.size})")
+    if m_p.size > S:  # one section, per-sample payloads: the model is per sample
+        sec = {k: np.repeat(v, m_p.size) for k, v in sec.items()}
     Le = length / n_elem
     xi, w = element.gauss_legendre()
     beta = element.shear_parameter(sec["EI"], sec["GAs"], Le)
@@ -127,11 +144,15 @@ def build_model(
     Ke = element.element_stiffness(sf, w, Le, sec["EA"], sec["EI"], sec["GAs"])
     Ge = element.element_gyroscopic(sf, w, Le, sec["rhoA"])
     K_full = assembly.matrix(Ke, n_elem)
+    M_full, G_full = tip_body.add_to_matrices(assembly.matrix(Me, n_elem), assembly.matrix(Ge, n_elem),
+                                              n_elem, m_p, J_p)
     k_auto = 100.0 * float(np.max(np.diagonal(K_full, axis1=-2, axis2=-1)))
     free = assembly.free_dofs(n_elem, rigid_hub)
     sub = np.ix_(free, free)
     loads_e = element.element_loads(sf, xi, w, Le, n_elem, sec["rhoA"], sec["rhoI"])
-    loads = element.LoadBasis(*(assembly.vector(f, n_elem)[:, free] for f in loads_e))
+    loads_full = tip_body.add_to_loads(element.LoadBasis(*(assembly.vector(f, n_elem) for f in loads_e)),
+                                       n_elem, length, m_p, J_p)
+    loads = element.LoadBasis(*(f[:, free] for f in loads_full))
     eb = bool(np.isinf(sec["GAs"]).all())
     shear = np.where(np.isinf(sec["GAs"]), 0.0, sec["GAs"])
     gi = np.where(np.isinf(sec["GAs"]), 0.0, sec["GI"])
@@ -145,9 +166,9 @@ def build_model(
         quartic=(strain == "full"),
         euler_bernoulli=eb,
         free=free,
-        M=assembly.matrix(Me, n_elem)[(slice(None),) + sub],
+        M=M_full[(slice(None),) + sub],
         K0=K_full[(slice(None),) + sub],
-        G=assembly.matrix(Ge, n_elem)[(slice(None),) + sub],
+        G=G_full[(slice(None),) + sub],
         loads=loads,
         constants=Constants(col(sec["EA"]), col(sec["EI"]), col(sec["EI4"]), col(shear), col(gi)),
         k_auto=k_auto,
@@ -155,7 +176,23 @@ def build_model(
         point_weights=np.tile(Le * w, n_elem),
         strain_map=_strain_map(element.strain_operator(sf), n_elem, free),
         membrane_average=membrane == "average" and bool(nonlinear),
+        strain=strain,
+        # the co-rotational section (and the tip body) turns at exactly psi' + theta': no centrifugal
+        # psi'^2 J22rho theta (J_p theta) term, so its spin softening omits the rotary part of M (spin_mass)
+        rotary_mass=tip_body.add_to_rotary(
+            assembly.matrix(element.element_mass(sf, w, Le, 0.0 * sec["rhoA"], sec["rhoI"]), n_elem), n_elem, J_p
+        )[(slice(None),) + sub] if strain == "corotational" else None,
     )
+
+
+def spin_mass(model: BeamModel) -> np.ndarray:
+    """The matrix M_c of the centrifugal softening term -psi'^2 M_c q of Eq. 28 [kg], (S, n, n).
+
+    M itself for the paper's energies (docs/model.md: the psi'^2 part of U_K is psi'^2 (m (u^2 + v^2)
+    + I theta^2) / 2, the I theta^2 from the moderate-rotation kinematics u_x = u - y theta). The
+    co-rotational model's section turns at exactly psi' + theta', whose kinetic energy
+    I (psi' + theta')^2 / 2 has no psi'^2 theta^2 term: M without its rotary-inertia part."""
+    return model.M if model.rotary_mass is None else model.M - model.rotary_mass
 
 
 def _strain_map(Bop: np.ndarray, n_elem: int, free: np.ndarray) -> np.ndarray:
@@ -212,6 +249,8 @@ def nonlinear_energy(model: BeamModel, q: np.ndarray) -> np.ndarray:
     """Non-linear strain energy U3 (+ U4) [J] of free dofs q (B, n); (B,)."""
     if not model.nonlinear:
         return np.zeros(q.shape[:-1])
+    if model.strain == "corotational":  # the part beyond the linear q^T K0 q / 2
+        return corotational.energy(model, q) - 0.5 * np.einsum("bi,bi->b", q, corotational.linear_force(model, q))
     s = strains(model, q)
     U = energy(s, model.constants, model.quartic) @ model.point_weights
     if model.membrane_average:
@@ -220,9 +259,11 @@ def nonlinear_energy(model: BeamModel, q: np.ndarray) -> np.ndarray:
 
 
 def internal_force(model: BeamModel, q: np.ndarray) -> np.ndarray:
-    """f_nl(q) = dU_nl/dq [N], (B, n) (physics.md §6.3)."""
+    """f_nl(q) = dU_nl/dq [N], (B, n) (docs/model.md)."""
     if not model.nonlinear:
         return np.zeros_like(q)
+    if model.strain == "corotational":
+        return corotational.internal_force(model, q)
     s = strains(model, q)
     g = gradient(s, model.constants, model.quartic)
     if model.membrane_average:
@@ -243,6 +284,8 @@ def tangent(model: BeamModel, q: np.ndarray, basis: np.ndarray | None = None) ->
     if not model.nonlinear:
         k = model.n if basis is None else basis.shape[-1]
         return np.zeros((B, k, k))
+    if model.strain == "corotational":
+        return corotational.tangent(model, q, basis)
     s = strains(model, q)
     H = hessian(s, model.constants, model.quartic) * model.point_weights  # (B, 4, 4, P)
     S, n = model.strain_map.shape[:2]

@@ -2,7 +2,7 @@
 
 Generalised strains s = (a, c, b, t) = (u', v', theta', theta) on axis -2 (size 4), points on
 the last axis: s has shape (..., 4, P), so that each component is a contiguous array.
-Energy per unit length e = e2 + e3 + e4 (physics.md §5):
+Energy per unit length e = e2 + e3 + e4 (docs/model.md):
     2 e2 = EA a^2 + EI b^2 + GA (c - t)^2                                     (quadratic: K, Eq. 24)
     2 e3 = EA (a^3 + a c^2) + 3 EI a b^2 - 2 GA (c - t) a t                   (cubic: the paper's U_DR)
     2 e4 = EA (a^2 + c^2)^2 / 4 + EI4 b^4 / 4 + EI b^2 (3 a^2 + c^2) / 2
@@ -57,7 +57,7 @@ def energy(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
 
 
 def gradient(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
-    """d e / d s, shape s.shape (physics.md §5 for the cubic part; quartic derived likewise).
+    """d e / d s, shape s.shape (docs/model.md; the quartic part is derived likewise).
 
     This runs at every quadrature point of every sample each time the internal force is
     evaluated, so common factors are shared and terms whose constant is zero (no shear in the

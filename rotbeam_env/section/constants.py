@@ -57,7 +57,7 @@ class SectionProperties:
 
 
 def box_shear_coefficient(width: float, height: float) -> float:
-    """Shear coefficient kappa [-] of a thin-walled box for a shear force along y (physics.md §3.3).
+    """Shear coefficient kappa [-] of a thin-walled box for a shear force along y (docs/model.md; Cowper 1966).
 
     width b [m] along y (parallel to the force), height h [m] along z; mid-line dimensions of a
     uniform wall. Energy equivalence kappa = Q^2 / (A oint q^2/e ds) with the exact thin-walled
@@ -86,7 +86,7 @@ def box_section(
     material: str | Mapping[str, Any] | Ply,
     shear_coefficient: float | None = None,
 ) -> SectionProperties:
-    """Section constants of a box of one uniform symmetric laminate (physics.md §3.1).
+    """Section constants of a box of one uniform symmetric laminate (docs/model.md).
 
     width b [m]: mid-line side along y (in the plane of rotation); height h [m]: mid-line side
     along z; wall e [m]: wall thickness, 0 < e < min(b, h); layup: ply angles [deg], inner to

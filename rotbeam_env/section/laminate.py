@@ -135,7 +135,7 @@ def closed_section_wall(ply: Ply, angles_deg: Sequence[float], wall_thickness: f
 
     The wall of thickness e = wall_thickness [m] is made of len(angles_deg) plies of equal
     thickness, listed inner to outer. A closed wall carries no hoop resultants, so the hoop
-    strain and curvature are condensed out (physics.md §2):
+    strain and curvature are condensed out (Cortínez & Piovan 2002; docs/model.md):
     Abar11 = A11 - A12^2/A22, Abar66 = A66 - A26^2/A22, Dbar11 = D11 - D12^2/D22,
     Dbar66 = D66 - D26^2/D22. The same rule applied to the n^4 moments F = sum Qbar int n^4 dn
     gives Fbar11 = F11 - F12^2/F22 (each through-thickness mode with its own free hoop

@@ -4,28 +4,43 @@ All N samples are drawn up front from np.random.default_rng(seed), so the number
 on the chunking; the samples are then simulated chunk by chunk (one chunk's full histories in
 memory at a time). With `out_dir`, every finished chunk is written atomically to
 out_dir/chunks/chunk_{i:05d}.npz next to a manifest.json describing the run; a rerun with the
-same manifest loads the finished chunks and simulates only the missing ones.
+same manifest loads the finished chunks and simulates only the missing ones (the file layout:
+rotbeam_env.uq.checkpoint).
+
+run_monte_carlo reads as its stages: check the inputs, _plan (draw, map onto the simulator, split
+into chunks, describe the run), check_manifest (resume check), _Samples.load_finished, simulate the
+missing chunks (locally or on dask workers), _result.
 """
 from __future__ import annotations
 
-import hashlib
+import dataclasses
 import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from rotbeam_env.uq import statistics
-from rotbeam_env.atomic import atomic_write
 from rotbeam_env.config import Config
 from rotbeam_env.laws import LAWS, law_from_spec
-from rotbeam_env.uq.probability import ProbabilityModel
 from rotbeam_env.simulate import model_from_config, simulate, springs
+from rotbeam_env.uq import statistics
+from rotbeam_env.uq.checkpoint import (
+    FORMAT_VERSION,
+    SCALARS,
+    check_manifest,
+    chunk_path,
+    load_chunk,
+    plain,
+    spec_hash,
+    write_chunk,
+)
+from rotbeam_env.uq.probability import ProbabilityModel
 
-#: Version of the on-disk layout (manifest + chunk files).
-FORMAT_VERSION = 1
+__all__ = ["MonteCarloResult", "RunOptions", "TARGETS", "FORMAT_VERSION", "chunk_path", "check_targets",
+           "probability_spec", "run_monte_carlo", "simulate_chunk", "simulator_arguments"]
 
 #: Simulator argument of each variable: ("sim", keyword of simulate) or ("law", law parameter).
 TARGETS: dict[str, tuple[str, str]] = {
@@ -36,9 +51,6 @@ TARGETS: dict[str, tuple[str, str]] = {
     "V5": ("law", "T0"),
     "V6": ("law", "psi0"),
 }
-
-#: Per-sample arrays of a chunk file besides tip_v: name -> dtype.
-_SCALARS = {"failed": bool, "max_slope": float, "q_norm2_integral": float, "peak_tip_v": float}
 
 
 @dataclass
@@ -111,74 +123,35 @@ def probability_spec(probability: ProbabilityModel) -> dict:
     return out
 
 
-def _plain(value):
-    """JSON-safe copy of a law parameter / option (numpy scalars and arrays to floats and lists)."""
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, str | bool) or value is None:
-        return value
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, int | np.integer):
-        return int(value)
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return str(value)
+# -- the run: options, plan, resume, chunks, result ------------------------------------------------
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunOptions:
+    """How a run is carried out. None of these changes the numbers (chunk_size is recorded in the manifest).
+
+    chunk_size: samples per simulate call and per checkpoint file (one chunk's histories in memory at a time).
+    out_dir: checkpoint folder (manifest.json + chunks/chunk_{i:05d}.npz, each written atomically), or None.
+    progress: progress(done, total), sample counts, called after every chunk (loaded or simulated).
+    scheduler: address of an existing dask.distributed scheduler (or a Client): the missing chunks run on
+    its workers (the model code is unchanged; results are identical to a local run).
+    """
+
+    chunk_size: int = 100
+    out_dir: Path | str | None = None
+    progress: Callable[[int, int], None] | None = None
+    scheduler: Any = None
+
+    def __post_init__(self) -> None:
+        c = self.chunk_size
+        if isinstance(c, bool) or not isinstance(c, int | np.integer) or c < 1:
+            raise ValueError(f"chunk_size = {c!r} is not admissible: must be an integer >= 1")
+        object.__setattr__(self, "chunk_size", int(c))
+        object.__setattr__(self, "out_dir", None if self.out_dir is None else Path(self.out_dir))
 
 
-def _spec_hash(spec: dict) -> str:
-    text = json.dumps(spec, sort_keys=True, allow_nan=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def _differences(old, new, prefix: str = "") -> list[str]:
-    """Dotted keys where two nested plain structures differ."""
-    if isinstance(old, dict) and isinstance(new, dict):
-        out = []
-        for k in sorted(set(old) | set(new), key=str):
-            key = f"{prefix}.{k}" if prefix else str(k)
-            if k not in old or k not in new:
-                out.append(f"{key} ({'absent' if k not in old else old[k]!r} -> {'absent' if k not in new else new[k]!r})")
-            else:
-                out.extend(_differences(old[k], new[k], key))
-        return out
-    same = old == new or (isinstance(old, float) and isinstance(new, float) and math.isnan(old) and math.isnan(new))
-    return [] if same else [f"{prefix} ({old!r} -> {new!r})"]
-
-
-def chunk_path(out_dir: Path, i: int) -> Path:
-    return Path(out_dir) / "chunks" / f"chunk_{i:05d}.npz"
-
-
-def _load_chunk(path: Path, n: int, K: int, t: np.ndarray, params: np.ndarray) -> dict:
-    """Read a chunk file and check it against the run (n samples, K outputs); ValueError naming the file."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: np.array(z[k]) for k in ("t", "tip_v", "params", *_SCALARS)}
-    except Exception as exc:  # noqa: BLE001  (zip, pickle, key and OS errors all mean a bad file)
-        raise ValueError(f"chunk file {str(path)!r} is corrupted or unreadable ({type(exc).__name__}: {exc}); "
-                         "delete it to have the chunk simulated again") from None
-    expect = {"t": (K,), "tip_v": (n, K), "params": params.shape, **{k: (n,) for k in _SCALARS}}
-    for k, shape in expect.items():
-        if data[k].shape != shape:
-            raise ValueError(f"chunk file {str(path)!r} is corrupted: {k} has shape {data[k].shape}, expected {shape}; "
-                             "delete it to have the chunk simulated again")
-    if not (np.array_equal(data["t"], t) and np.array_equal(data["params"], params)):
-        raise ValueError(f"chunk file {str(path)!r} does not belong to this run (its output times or drawn "
-                         "parameters differ); delete it to have the chunk simulated again")
-    return data
-
-
-# -- the run ---------------------------------------------------------------------------------------
-
-def _check_inputs(law_name, n_samples, seed, t_end, dt_out, chunk_size) -> None:
+def _check_inputs(law_name, n_samples, seed, t_end, dt_out) -> None:
     if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 2:
         raise ValueError(f"n_samples = {n_samples!r} is not admissible: must be an integer >= 2")
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer) or chunk_size < 1:
-        raise ValueError(f"chunk_size = {chunk_size!r} is not admissible: must be an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
         raise ValueError(f"seed = {seed!r} is not admissible: must be an integer (the run must be reproducible)")
     for name, v in (("t_end", t_end), ("dt_out", dt_out)):
@@ -246,22 +219,123 @@ def simulate_chunk(config_dict: dict, law_name: str, law_args: dict, sim_args: d
     }
 
 
-def run_monte_carlo(
-    config: Config,
-    law_name: str,
-    law_fixed: Mapping,
-    probability: ProbabilityModel,
-    *,
-    n_samples: int,
-    seed: int,
-    t_end: float,
-    dt_out: float,
-    chunk_size: int = 100,
-    out_dir: Path | str | None = None,
-    progress: Callable[[int, int], None] | None = None,
-    method: str = "mc",
-    scheduler=None,
-) -> MonteCarloResult:
+@dataclass(frozen=True, slots=True)
+class _Plan:
+    """A run fixed before any chunk is simulated: its manifest spec, output times, drawn samples, chunks."""
+
+    spec: dict  # the run's description, as read back from manifest.json
+    digest: str  # its hash
+    t: np.ndarray  # (K,) output times [s]
+    names: tuple[str, ...]  # the variables, probability.names
+    params: np.ndarray  # (N, n_vars) drawn samples, columns `names`
+    bounds: list[tuple[int, int]]  # samples [a, b) of each chunk
+    sim_args: dict  # simulate keywords k_v, k_theta, alpha, each (N,)
+    law_args: dict  # law parameters ((N,) arrays for random ones) and options
+    model: Any  # the assembled BeamModel of the config
+
+    def chunk_args(self, i: int) -> tuple:
+        """Positional arguments of simulate_chunk for chunk i."""
+        a, b = self.bounds[i]
+        law = {k: (v[a:b] if isinstance(v, np.ndarray) else v) for k, v in self.law_args.items()}
+        sim = {k: v[a:b] for k, v in self.sim_args.items()}
+        spec = self.spec
+        return spec["config"], spec["law"]["name"], law, sim, spec["t_end"], spec["dt_out"], self.params[a:b]
+
+
+def _plan(config: Config, law_name: str, law_fixed: dict, probability: ProbabilityModel, *, n_samples: int,
+          seed: int, t_end: float, dt_out: float, method: str, chunk_size: int) -> _Plan:
+    """Draw every sample first (so the numbers depend neither on chunk_size nor on resuming) and split the run."""
+    params = probability.sample(n_samples, np.random.default_rng(seed), method)
+    model = model_from_config(config)
+    sim_args, law_args = simulator_arguments(config, model, law_name, law_fixed, probability.names, params)
+    law_from_spec(law_name, law_args, batch_size=n_samples)  # validates every sample's parameters up front
+    spec = {"format": FORMAT_VERSION, "config": config.to_dict(),
+            "law": {"name": law_name, "fixed": plain(law_fixed)}, "probability": probability_spec(probability),
+            "method": method, "seed": seed, "n_samples": n_samples, "chunk_size": chunk_size,
+            "t_end": t_end, "dt_out": dt_out}
+    spec = json.loads(json.dumps(spec, allow_nan=True))  # the form it has when read back from manifest.json
+    t = dt_out * np.arange(int(np.floor(t_end / dt_out + 1e-9)) + 1)
+    bounds = [(a, min(a + chunk_size, n_samples)) for a in range(0, n_samples, chunk_size)]
+    return _Plan(spec, spec_hash(spec), t, probability.names, params, bounds, sim_args, law_args, model)
+
+
+class _Samples:
+    """The run's per-sample outputs, tip_v (N, K) and the scalars of SCALARS (N,), filled chunk by chunk."""
+
+    def __init__(self, plan: _Plan, out: Path | None):
+        n = plan.params.shape[0]
+        self.plan, self.out = plan, out
+        self.tip_v = np.full((n, plan.t.size), np.nan)
+        self.scalars = {k: np.zeros(n, dt) for k, dt in SCALARS.items()}
+
+    def put(self, i: int, data: dict) -> None:
+        a, b = self.plan.bounds[i]
+        self.tip_v[a:b] = data["tip_v"]
+        for k in SCALARS:
+            self.scalars[k][a:b] = data[k]
+
+    def load_finished(self, progress) -> list[int]:
+        """Load the chunks already in out_dir; returns the indices of the chunks still to simulate."""
+        todo = []
+        for i, (a, b) in enumerate(self.plan.bounds):
+            path = chunk_path(self.out, i) if self.out is not None else None
+            if path is None or not path.exists():
+                todo.append(i)
+                continue
+            self.put(i, load_chunk(path, b - a, self.plan.t.size, self.plan.t, self.plan.params[a:b]))
+            if progress is not None:
+                progress(b, self.plan.params.shape[0])
+        return todo
+
+    def store(self, i: int, data: dict) -> None:
+        """A simulated chunk: its checkpoint file (if out_dir), then its samples."""
+        if self.out is not None:
+            write_chunk(self.out, i, data)
+        self.put(i, data)
+
+
+def _simulate_local(samples: _Samples, todo: list[int], progress) -> None:
+    n = samples.plan.params.shape[0]
+    for i in todo:
+        samples.store(i, simulate_chunk(*samples.plan.chunk_args(i), model=samples.plan.model))
+        if progress is not None:
+            progress(samples.plan.bounds[i][1], n)
+
+
+def _simulate_dask(samples: _Samples, todo: list[int], progress, scheduler, done: int) -> None:
+    """The chunks on dask workers: pure functions of their arguments, so any worker gives the same numbers."""
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise ImportError("--scheduler needs dask.distributed: pip install 'rotbeam-env[dask]'") from None
+    plan, n = samples.plan, samples.plan.params.shape[0]
+    client = scheduler if hasattr(scheduler, "submit") else Client(scheduler)
+    futures = {client.submit(simulate_chunk, *plan.chunk_args(i), pure=False): i for i in todo}
+    for fut in as_completed(futures):
+        i = futures[fut]
+        samples.store(i, fut.result())
+        done = min(done + plan.bounds[i][1] - plan.bounds[i][0], n)
+        if progress is not None:
+            progress(done, n)
+    if client is not scheduler:
+        client.close()
+
+
+def _result(plan: _Plan, samples: _Samples, loaded: int, simulated: int, opts: RunOptions) -> MonteCarloResult:
+    """Assemble the MonteCarloResult of a finished run."""
+    s = samples.scalars
+    return MonteCarloResult(
+        t=plan.t, tip_v=samples.tip_v, params=plan.params, names=plan.names, failed=s["failed"],
+        q_norm2_integral=s["q_norm2_integral"], max_slope=s["max_slope"], peak_tip_v=s["peak_tip_v"],
+        seed=plan.spec["seed"], chunk_size=opts.chunk_size, chunks_loaded=loaded, chunks_simulated=simulated,
+        meta={"hash": plan.digest, "n_chunks": len(plan.bounds), "law": plan.spec["law"]["name"],
+              "method": plan.spec["method"], "out_dir": None if opts.out_dir is None else str(opts.out_dir)},
+    )
+
+
+def run_monte_carlo(config: Config, law_name: str, law_fixed: Mapping, probability: ProbabilityModel, *,
+                    n_samples: int, seed: int, t_end: float, dt_out: float, method: str = "mc",
+                    options: RunOptions | None = None, **execution) -> MonteCarloResult:
     """Simulate n_samples draws of `probability` (seeded by `seed`) over [0, t_end] [s], output every dt_out [s].
 
     Variables map to the simulator as V1 -> k_v, V2 -> k_theta, V3 -> alpha (simulate keywords) and
@@ -269,130 +343,27 @@ def run_monte_carlo(
     overrides the same law parameter in `law_fixed`. Variables absent from the model take the
     config's means (springs(config, model), beam.clamp_angle) and `law_fixed` (law parameters and
     options such as eq39 `variant`). A variable whose target the law does not have -> ValueError.
-
-    `out_dir`: checkpoint folder (manifest.json + chunks/chunk_{i:05d}.npz, each written atomically).
-    An existing manifest must match this run (else ValueError naming the differences); its complete
-    chunks are loaded and only the missing ones simulated, with bit-identical results.
-    `progress(done, total)` is called with sample counts after every chunk (loaded or simulated).
     `method`: sampler of ProbabilityModel.sample ("mc", "lhs", "sobol").
-    `scheduler`: address of an existing dask.distributed scheduler (or a Client): the missing
-    chunks run on its workers (the model code is unchanged; results are identical to a local run).
+
+    `options` (RunOptions: chunk_size, out_dir, progress, scheduler), or its fields as keywords
+    (`execution`, which override those of `options`). An existing manifest in out_dir must match
+    this run (else ValueError naming the differences); its complete chunks are loaded and only the
+    missing ones simulated, with bit-identical results.
     """
-    _check_inputs(law_name, n_samples, seed, t_end, dt_out, chunk_size)
-    n_samples, chunk_size, seed = int(n_samples), int(chunk_size), int(seed)
-    t_end, dt_out = float(t_end), float(dt_out)
+    opts = dataclasses.replace(options or RunOptions(), **execution)
+    _check_inputs(law_name, n_samples, seed, t_end, dt_out)
     if not isinstance(probability, ProbabilityModel):
         raise ValueError(f"probability = {probability!r} is not a ProbabilityModel")
-    law_fixed = dict(law_fixed or {})
-    names = probability.names
-    check_targets(law_name, names)
-
-    # Draw everything first: the numbers do not depend on chunk_size or on resuming.
-    params = probability.sample(n_samples, np.random.default_rng(seed), method)
-
-    model = model_from_config(config)
-    sim_args, law_args = simulator_arguments(config, model, law_name, law_fixed, names, params)
-    law_from_spec(law_name, law_args, batch_size=n_samples)  # validates every sample's parameters up front
-
-    t = dt_out * np.arange(int(np.floor(t_end / dt_out + 1e-9)) + 1)
-    K = t.size
-    starts = list(range(0, n_samples, chunk_size))
-    n_chunks = len(starts)
-
-    spec = {
-        "format": FORMAT_VERSION,
-        "config": config.to_dict(),
-        "law": {"name": law_name, "fixed": _plain(law_fixed)},
-        "probability": probability_spec(probability),
-        "method": method,
-        "seed": seed,
-        "n_samples": n_samples,
-        "chunk_size": chunk_size,
-        "t_end": t_end,
-        "dt_out": dt_out,
-    }
-    spec = json.loads(json.dumps(spec, allow_nan=True))  # the form it has when read back from manifest.json
-    digest = _spec_hash(spec)
-
-    out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        (out / "chunks").mkdir(parents=True, exist_ok=True)
-        manifest = out / "manifest.json"
-        if manifest.exists():
-            try:
-                old = json.loads(manifest.read_text(encoding="utf-8"))
-            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-                raise ValueError(f"manifest {str(manifest)!r} is unreadable ({exc}); remove {str(out)!r} or use another out_dir") from None
-            if not isinstance(old, dict) or old.get("hash") != digest or old.get("spec") != spec:
-                diff = _differences(old.get("spec", {}) if isinstance(old, dict) else {}, spec) or ["hash"]
-                raise ValueError(f"out_dir {str(out)!r} holds a different run (manifest {str(manifest)!r}); differs in: "
-                                 + "; ".join(diff) + ". Results are never mixed: use another out_dir or delete it")
-        else:
-            text = json.dumps({"hash": digest, "spec": spec}, indent=2, sort_keys=True, allow_nan=True)
-            atomic_write(manifest, lambda f: f.write(text.encode("utf-8")))
-
-    tip_v = np.full((n_samples, K), np.nan)
-    scalars = {k: np.zeros(n_samples, dt) for k, dt in _SCALARS.items()}
-    loaded = simulated = 0
-    bounds = [(a, min(a + chunk_size, n_samples)) for a in starts]
-
-    def chunk_args(a, b):
-        law_chunk = {k: (v[a:b] if isinstance(v, np.ndarray) else v) for k, v in law_args.items()}
-        return (spec["config"], law_name, law_chunk, {k: v[a:b] for k, v in sim_args.items()}, t_end, dt_out, params[a:b])
-
-    def store(i, data):
-        a, b = bounds[i]
-        path = chunk_path(out, i) if out is not None else None
-        if path is not None:
-            atomic_write(path, lambda f, d=data: np.savez(f, **d))
-        tip_v[a:b] = data["tip_v"]
-        for k in _SCALARS:
-            scalars[k][a:b] = data[k]
-
-    todo = []
-    for i, (a, b) in enumerate(bounds):
-        path = chunk_path(out, i) if out is not None else None
-        if path is not None and path.exists():
-            data = _load_chunk(path, b - a, K, t, params[a:b])
-            tip_v[a:b] = data["tip_v"]
-            for k in _SCALARS:
-                scalars[k][a:b] = data[k]
-            loaded += 1
-            if progress is not None:
-                progress(b, n_samples)
-        else:
-            todo.append(i)
-    if scheduler is None:
-        for i in todo:
-            a, b = bounds[i]
-            store(i, simulate_chunk(*chunk_args(a, b), model=model))
-            simulated += 1
-            if progress is not None:
-                progress(b, n_samples)
+    check_targets(law_name, probability.names)
+    plan = _plan(config, law_name, dict(law_fixed or {}), probability, n_samples=int(n_samples), seed=int(seed),
+                 t_end=float(t_end), dt_out=float(dt_out), method=method, chunk_size=opts.chunk_size)
+    if opts.out_dir is not None:
+        check_manifest(opts.out_dir, plan.spec, plan.digest)
+    samples = _Samples(plan, opts.out_dir)
+    todo = samples.load_finished(opts.progress)
+    loaded = len(plan.bounds) - len(todo)
+    if opts.scheduler is None:
+        _simulate_local(samples, todo, opts.progress)
     else:
-        # Chunks are pure functions of their arguments: any worker gives the same numbers.
-        try:
-            from dask.distributed import Client, as_completed
-        except ImportError:
-            raise ImportError("--scheduler needs dask.distributed: pip install 'rotbeam-env[dask]'") from None
-        client = scheduler if hasattr(scheduler, "submit") else Client(scheduler)
-        futures = {client.submit(simulate_chunk, *chunk_args(*bounds[i]), pure=False): i for i in todo}
-        done = loaded * chunk_size
-        for fut in as_completed(futures):
-            i = futures[fut]
-            store(i, fut.result())
-            simulated += 1
-            done = min(done + bounds[i][1] - bounds[i][0], n_samples)
-            if progress is not None:
-                progress(done, n_samples)
-        if client is not scheduler:
-            client.close()
-
-    return MonteCarloResult(
-        t=t, tip_v=tip_v, params=params, names=names, failed=scalars["failed"],
-        q_norm2_integral=scalars["q_norm2_integral"], max_slope=scalars["max_slope"],
-        peak_tip_v=scalars["peak_tip_v"], seed=seed, chunk_size=chunk_size,
-        chunks_loaded=loaded, chunks_simulated=simulated,
-        meta={"hash": digest, "n_chunks": n_chunks, "law": law_name, "method": method,
-              "out_dir": None if out is None else str(out)},
-    )
+        _simulate_dask(samples, todo, opts.progress, opts.scheduler, done=loaded * opts.chunk_size)
+    return _result(plan, samples, loaded, len(todo), opts)

@@ -20,9 +20,9 @@ import numpy as np
 
 from rotbeam_env.config import load_config
 from rotbeam_env.laws import law_from_spec
-from rotbeam_env.uq.montecarlo import run_monte_carlo, simulator_arguments
-from rotbeam_env.uq.probability import ProbabilityModel
 from rotbeam_env.simulate import model_from_config, simulate
+from rotbeam_env.uq.montecarlo import RunOptions, run_monte_carlo, simulator_arguments
+from rotbeam_env.uq.probability import ProbabilityModel
 from rotbeam_env.uq.study import StudySpec, _config_path, load_study, probability_model
 
 #: Scalar quantities of interest of `study_sensitivity`, in output order.
@@ -192,7 +192,7 @@ def one_at_a_time(name_or_file: str | Path | StudySpec, *, samples: int = 100, s
     for i, rv in enumerate(prob.random):
         single = ProbabilityModel(random=(rv,), fixed={k: v for k, v in means.items() if k != rv.name})
         res = run_monte_carlo(config, spec.law, spec.law_params, single, n_samples=int(samples), seed=int(seed) + i,
-                              t_end=spec.t_end, dt_out=spec.dt_out, chunk_size=CHUNK, method="mc")
+                              t_end=spec.t_end, dt_out=spec.dt_out, method="mc", options=RunOptions(chunk_size=CHUNK))
         low, high = res.band(spec.level)
         out[rv.name] = {"std_mean": float(np.mean(res.std())), "band_width_mean": float(np.mean(high - low))}
     return out

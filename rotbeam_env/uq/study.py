@@ -18,11 +18,11 @@ import yaml
 
 from rotbeam_env.atomic import atomic_write
 from rotbeam_env.config import ConfigError, load_config
-from rotbeam_env.uq import statistics
-from rotbeam_env.uq.montecarlo import run_monte_carlo
-from rotbeam_env.uq.probability import ProbabilityModel, RandomVariable
-from rotbeam_env.simulate import model_from_config, simulate, springs
 from rotbeam_env.resources import config_path
+from rotbeam_env.simulate import model_from_config, simulate, springs
+from rotbeam_env.uq import statistics
+from rotbeam_env.uq.montecarlo import RunOptions, run_monte_carlo
+from rotbeam_env.uq.probability import ProbabilityModel, RandomVariable
 
 STUDIES_DIR = config_path("studies")
 _KEYS = {"name", "description", "config", "law", "law_params", "t_end", "dt_out", "samples", "seed", "level",
@@ -142,14 +142,14 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
 
         shutil.rmtree(ckpt)
     res = run_monte_carlo(config, spec.law, spec.law_params, prob, n_samples=n, seed=s, t_end=spec.t_end,
-                          dt_out=spec.dt_out, out_dir=ckpt, progress=progress, method=spec.method, chunk_size=200,
-                          scheduler=scheduler)
+                          dt_out=spec.dt_out, method=spec.method,
+                          options=RunOptions(chunk_size=200, out_dir=ckpt, progress=progress, scheduler=scheduler))
     from rotbeam_env.laws import make_law
 
     det = simulate(config, make_law(spec.law, **spec.law_params), spec.t_end, spec.dt_out, model=model, progress=False)
     low, high = res.band(spec.level)
     conv = res.convergence()
-    # Eq. 37 also with the tip displacement alone (the cheaper variant of physics.md §11)
+    # Eq. 37 also with the tip displacement alone (a cheaper variant)
     ok = ~res.failed
     conv_tip = statistics.convergence(statistics.norm2_integral(res.t, res.tip_v[ok]))
     detail = np.array(spec.detail if spec.detail is not None else [np.nan, np.nan], float)

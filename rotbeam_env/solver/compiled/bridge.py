@@ -35,6 +35,11 @@ class CompiledStep:
             raise ValueError(f"Stepper.kernel: {self.kernel!r} is not one of 'auto', 'numba', 'numpy'")
         if self.kernel == "numba" and not kernels.AVAILABLE:
             raise ValueError("Stepper.kernel: 'numba' asked for, but numba is not importable")
+        if self.model.strain == "corotational" and self.model.nonlinear:  # the numpy path only, for now
+            if self.kernel == "numba":
+                raise ValueError("Stepper.kernel: 'numba' asked for, but model.strain = 'corotational' runs on the "
+                                 "numpy path only (use kernel 'auto' or 'numpy')")
+            return False
         use = self.kernel == "numba" or (self.kernel == "auto" and kernels.enabled())
         global _NOTICE_GIVEN
         if use and not _NOTICE_GIVEN and sys.stderr.isatty() and not kernels.cached():
