@@ -80,6 +80,7 @@ observation, (N, nz) for a batch, one row per environment; rows where
 `episode_start` is True (and every row when state is None) restart from rest, z = 0 (every
 episode starts with the plant at rest), before the update with the current observation.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -126,9 +127,9 @@ class ReducedModel:
         k = self.k
         C = np.zeros((5, self.nz))
         C[0, 0] = C[1, 1] = 1.0
-        C[2, 2:2 + k] = self.tip
-        C[3, 2 + k:] = self.tip
-        C[4, 2:2 + k] = self.strain
+        C[2, 2 : 2 + k] = self.tip
+        C[3, 2 + k :] = self.tip
+        C[4, 2 : 2 + k] = self.strain
         return C
 
 
@@ -176,8 +177,18 @@ def reduced_model(config: EnvConfig, n_modes: int = 2) -> ReducedModel:
     omega, c, fT = s.omega[0, :k], s.c[0, :k], s.fT[0, :k]
     F, G = continuous_matrices(omega, c, fT)
     A, B = zoh(F, G, config.control.dt)
-    return ReducedModel(omega=omega.copy(), c=c.copy(), fT=fT.copy(), tip=Phi[model.tip_v, :k].copy(),
-                        strain=(row @ Phi)[:k].copy(), dt=config.control.dt, F=F, G=G, A=A, B=B)
+    return ReducedModel(
+        omega=omega.copy(),
+        c=c.copy(),
+        fT=fT.copy(),
+        tip=Phi[model.tip_v, :k].copy(),
+        strain=(row @ Phi)[:k].copy(),
+        dt=config.control.dt,
+        F=F,
+        G=G,
+        A=A,
+        B=B,
+    )
 
 
 def lqr_weights(rm: ReducedModel, s_psi: float, s_rate: float, s_v: float, s_u: float) -> tuple[np.ndarray, np.ndarray]:
@@ -216,9 +227,19 @@ class LQRPolicy(RulePolicy):
 
     name = "lqr"
 
-    def __init__(self, config: EnvConfig, n_modes: int = 2, s_psi: float = 5e-4, s_rate: float = 1e-2,
-                 s_v: float = 1e-4, s_u: float = 1.0, noise_floor: float = 2e-3, process_modal: float = 2e-3,
-                 process_hub: float = 1e-4, fade: tuple[float, float] | None = (1.0, 1.5)):
+    def __init__(
+        self,
+        config: EnvConfig,
+        n_modes: int = 2,
+        s_psi: float = 5e-4,
+        s_rate: float = 1e-2,
+        s_v: float = 1e-4,
+        s_u: float = 1.0,
+        noise_floor: float = 2e-3,
+        process_modal: float = 2e-3,
+        process_hub: float = 1e-4,
+        fade: tuple[float, float] | None = (1.0, 1.5),
+    ):
         super().__init__(config)
         self.model = rm = reduced_model(config, n_modes)
         self.Q, self.R = lqr_weights(rm, s_psi, s_rate, s_v, s_u)
@@ -235,8 +256,10 @@ class LQRPolicy(RulePolicy):
         # the signals this env observes (observation.signals), in the order of _SIGNALS
         self.used = [n for n in _SIGNALS if n in self.columns]
         if "last_action" not in self.columns or not {"angle_error", "rate"} <= set(self.used):
-            raise ValueError(f"policy {self.name!r} needs angle_error, rate and last_action in observation.signals, "
-                             f"got {list(config.signals)}")
+            raise ValueError(
+                f"policy {self.name!r} needs angle_error, rate and last_action in observation.signals, "
+                f"got {list(config.signals)}"
+            )
         self.rows = rows = [_SIGNALS.index(n) for n in self.used]
         self.scales = np.array([self.psi_s, rate_s, v_s, v_s * w1, eps_s])[rows]  # per self.used
         noise = config.disturbance.noise
@@ -245,7 +268,7 @@ class LQRPolicy(RulePolicy):
         k = rm.k
         Gw = np.zeros((rm.nz, 1 + k))
         Gw[1, 0] = process_hub
-        Gw[2 + k:, 1:] = np.eye(k) * process_modal
+        Gw[2 + k :, 1:] = np.eye(k) * process_modal
         self.Qw = Gw @ Gw.T
         C = rm.measurement_matrix()[rows]
         self.C = C
@@ -286,7 +309,11 @@ class LQRPolicy(RulePolicy):
             z = np.array(state, dtype=float).reshape(-1, nz)
             if z.shape[0] != N:
                 raise ValueError(f"state has {z.shape[0]} rows for {N} observations")
-            start = np.zeros(N, bool) if episode_start is None else np.broadcast_to(np.asarray(episode_start, bool).reshape(-1), (N,))
+            start = (
+                np.zeros(N, bool)
+                if episode_start is None
+                else np.broadcast_to(np.asarray(episode_start, bool).reshape(-1), (N,))
+            )
         # predict with the action applied over the last interval (obs last_action, noise-free)
         u_prev = obs[:, self.columns["last_action"]] * self.max_accel
         m = self.model
@@ -301,7 +328,9 @@ class LQRPolicy(RulePolicy):
         u_ff = (rate1 - rate0) / self.dt
         x = z_new - self.reference_state(law, t)
         K = np.broadcast_to(self.K[0], (x.shape[0], self.K.shape[1])).copy()
-        if self.fade is not None:  # vibration feedback fades out over [T0 + a, T0 + b]: the hub loop alone ends the episode
+        if (
+            self.fade is not None
+        ):  # vibration feedback fades out over [T0 + a, T0 + b]: the hub loop alone ends the episode
             a, b = self.fade
             f = np.clip((T0 + b - t) / (b - a), 0.0, 1.0)
             K[:, 2:] *= f[:, None]

@@ -58,6 +58,7 @@ OSQP iterations per solve, mean 91 warm against 120 cold, up to 2600 while the l
 environment alone 0.56 ms. So a 400-episode evaluation takes about 3 minutes with the limit and
 1 without (times on a shared 2-core host; a busier run took 40 % longer).
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -112,13 +113,29 @@ class MPCPolicy(RulePolicy):
     name = "mpc"
     oracle = False
 
-    def __init__(self, config: EnvConfig, plant: Mapping | None = None, horizon: int | None = None,
-                 tracking: str = "reference", strain_limit: float | str | None = "env", n_modes: int = 2,
-                 s_psi: float = 5e-4, s_rate: float = 1e-2, s_v: float = 1e-4, s_u: float = 1.0,
-                 fade: tuple[float, float] | None = (1.0, 1.5), penalty: float = 1e4, tol: float = 1e-5,
-                 max_iter: int = 4000, warm: str = "previous", strain_instants: str = "records",
-                 backoff: float = 2.0, noise_floor: float = 2e-3, process_modal: float = 2e-3,
-                 process_hub: float = 1e-4):
+    def __init__(
+        self,
+        config: EnvConfig,
+        plant: Mapping | None = None,
+        horizon: int | None = None,
+        tracking: str = "reference",
+        strain_limit: float | str | None = "env",
+        n_modes: int = 2,
+        s_psi: float = 5e-4,
+        s_rate: float = 1e-2,
+        s_v: float = 1e-4,
+        s_u: float = 1.0,
+        fade: tuple[float, float] | None = (1.0, 1.5),
+        penalty: float = 1e4,
+        tol: float = 1e-5,
+        max_iter: int = 4000,
+        warm: str = "previous",
+        strain_instants: str = "records",
+        backoff: float = 2.0,
+        noise_floor: float = 2e-3,
+        process_modal: float = 2e-3,
+        process_hub: float = 1e-4,
+    ):
         super().__init__(config)
         # the estimator, the weights and the nominal model are the LQR baseline's (agents.lqr)
         self.lqr = LQRPolicy(config, n_modes, s_psi, s_rate, s_v, s_u, noise_floor, process_modal, process_hub, fade)
@@ -133,28 +150,58 @@ class MPCPolicy(RulePolicy):
             raise ValueError(f"horizon = {horizon!r} is not admissible: must be an integer >= 1 (control intervals)")
         if isinstance(strain_limit, str) and strain_limit == "env":  # the environment's allowable, if it has one
             strain_limit = getattr(config.limits, "strain_allowable", None)
-        if strain_limit is not None and not (isinstance(strain_limit, (int, float)) and np.isfinite(strain_limit)
-                                             and strain_limit > 0):
-            raise ValueError(f"strain_limit = {strain_limit!r} is not admissible: must be 'env', None or a finite number "
-                             "> 0 [-]")
+        if strain_limit is not None and not (
+            isinstance(strain_limit, (int, float)) and np.isfinite(strain_limit) and strain_limit > 0
+        ):
+            raise ValueError(
+                f"strain_limit = {strain_limit!r} is not admissible: must be 'env', None or a finite number > 0 [-]"
+            )
         for key, v in (("penalty", penalty), ("tol", tol)):
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{key} = {v!r} is not admissible: must be a finite number > 0")
         if not (np.isfinite(backoff) and backoff >= 0):
-            raise ValueError(f"backoff = {backoff!r} is not admissible: must be a finite number >= 0 (filter standard deviations)")
+            raise ValueError(
+                f"backoff = {backoff!r} is not admissible: must be a finite number >= 0 (filter standard deviations)"
+            )
         self.backoff = float(backoff)
-        self.horizon, self.tracking, self.strain_limit, self.penalty, self.warm = int(horizon), tracking, strain_limit, float(penalty), warm
-        self.settings = dict(eps_abs=tol, eps_rel=tol, max_iter=int(max_iter), rho=0.1, polishing=False, verbose=False,
-                             warm_starting=True, check_termination=5, adaptive_rho_interval=25)
+        self.horizon, self.tracking, self.strain_limit, self.penalty, self.warm = (
+            int(horizon),
+            tracking,
+            strain_limit,
+            float(penalty),
+            warm,
+        )
+        self.settings = dict(
+            eps_abs=tol,
+            eps_rel=tol,
+            max_iter=int(max_iter),
+            rho=0.1,
+            polishing=False,
+            verbose=False,
+            warm_starting=True,
+            check_termination=5,
+            adaptive_rho_interval=25,
+        )
         if strain_instants not in ("records", "ends"):
             raise ValueError(f"strain_instants = {strain_instants!r} is not admissible: must be 'records' or 'ends'")
-        self.offsets = config.control.record_dt * np.arange(1, config.control.substeps + 1)  # the env's recording instants
+        self.offsets = config.control.record_dt * np.arange(
+            1, config.control.substeps + 1
+        )  # the env's recording instants
         if strain_instants == "ends":
             self.offsets = self.offsets[-1:]
         self.plant = None
         nominal = self.lqr.model
-        self._models = [self._bank_entry(nominal, episode_models(config, {}, n_modes)[0][1], self.lqr.Q, self.lqr.K, self.lqr.P,
-                                        self.lqr.P_filter, self.lqr.L)]
+        self._models = [
+            self._bank_entry(
+                nominal,
+                episode_models(config, {}, n_modes)[0][1],
+                self.lqr.Q,
+                self.lqr.K,
+                self.lqr.P,
+                self.lqr.P_filter,
+                self.lqr.L,
+            )
+        ]
         self._which = np.zeros(0, int)  # model of each row
         self._qp: list[CondensedQP] = []
         if plant is not None:
@@ -181,10 +228,25 @@ class MPCPolicy(RulePolicy):
         if self.strain_limit is not None:
             limit = self.strain_limit - self.backoff * e["sigma"]
             if limit <= 0:
-                raise ValueError(f"strain_limit = {self.strain_limit:.4g} is not admissible with backoff = {self.backoff}: it must "
-                                 f"exceed the back-off {self.backoff * e['sigma']:.4g} (backoff x the filter's strain std)")
-        return CondensedQP(e["rm"], e["D"], e["Q"], float(self.lqr.R[0, 0]), e["P"], e["K"], self.horizon, self.offsets,
-                           self.max_accel, limit, self.penalty, self.settings, self.warm)
+                raise ValueError(
+                    f"strain_limit = {self.strain_limit:.4g} is not admissible with backoff = {self.backoff}: it must "
+                    f"exceed the back-off {self.backoff * e['sigma']:.4g} (backoff x the filter's strain std)"
+                )
+        return CondensedQP(
+            e["rm"],
+            e["D"],
+            e["Q"],
+            float(self.lqr.R[0, 0]),
+            e["P"],
+            e["K"],
+            self.horizon,
+            self.offsets,
+            self.max_accel,
+            limit,
+            self.penalty,
+            self.settings,
+            self.warm,
+        )
 
     def set_plant(self, params: Mapping, rows=None) -> None:
         """Oracle: the true plants of the environments `rows` (default: all of params' B rows), from
@@ -200,8 +262,10 @@ class MPCPolicy(RulePolicy):
             return
         rows = np.atleast_1d(np.asarray(rows, int))
         if self.plant is None or rows.size != len(entries) or np.any((rows < 0) | (rows >= self.plant)):
-            raise ValueError(f"set_plant rows {rows.tolist()}: need one parameter set per row, rows in [0, "
-                             f"{self.plant}) of a policy already given its plants (set_plant(params) first)")
+            raise ValueError(
+                f"set_plant rows {rows.tolist()}: need one parameter set per row, rows in [0, "
+                f"{self.plant}) of a policy already given its plants (set_plant(params) first)"
+            )
         for i, e in zip(rows, entries):
             self._models[1 + i] = e
             self._qp[i] = self._new_qp(e)
@@ -231,15 +295,17 @@ class MPCPolicy(RulePolicy):
         lo = np.maximum(tk - h, 0.0)
         jerk = ((law.evaluate(tk + h)[2] - law.evaluate(lo)[2]) / (tk + h - lo)).reshape(n, N + 1)
         r[:, :, 0], r[:, :, 1] = psi, rate
-        r[:, :, 2:2 + k] = acc[..., None] * g[:, None, :]
-        r[:, :, 2 + k:] = jerk[..., None] * g[:, None, :]
+        r[:, :, 2 : 2 + k] = acc[..., None] * g[:, None, :]
+        r[:, :, 2 + k :] = jerk[..., None] * g[:, None, :]
         return r, np.diff(rate, axis=1) / self.dt
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """Action (1,) or (N, 1) float32 in [-1, 1], and the filter state (nz,) or (N, nz) (agents.lqr)."""
         if self.oracle and self.plant is None:
-            raise ValueError(f"policy {self.name!r} needs the episodes' plant parameters: call set_plant(params) after "
-                             "each reset (MPCPolicy.plant_parameters(config, info) picks them from the reset's info)")
+            raise ValueError(
+                f"policy {self.name!r} needs the episodes' plant parameters: call set_plant(params) after "
+                "each reset (MPCPolicy.plant_parameters(config, info) picks them from the reset's info)"
+            )
         t, target, T0, single = self.decode(observation)
         obs = np.asarray(observation, dtype=float).reshape(-1, self.obs_size)
         n, nz = obs.shape[0], self.lqr.model.nz
@@ -250,7 +316,11 @@ class MPCPolicy(RulePolicy):
             z = np.array(state, dtype=float).reshape(-1, nz)
             if z.shape[0] != n:
                 raise ValueError(f"state has {z.shape[0]} rows for {n} observations")
-            start = np.zeros(n, bool) if episode_start is None else np.broadcast_to(np.asarray(episode_start, bool).reshape(-1), (n,))
+            start = (
+                np.zeros(n, bool)
+                if episode_start is None
+                else np.broadcast_to(np.asarray(episode_start, bool).reshape(-1), (n,))
+            )
         ent = [self._models[w] for w in which]
         stack = lambda key: np.stack([e[key] for e in ent]) if self.plant is not None else self._models[0][key][None]  # noqa: E731
         A, B, C, L, g = stack("A"), stack("B"), stack("C"), stack("L"), stack("g")

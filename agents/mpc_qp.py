@@ -58,6 +58,7 @@ start) measured worse than unshifted (126 against 104 iterations per solve on th
 is not offered. `reset` starts an episode cold, with the initial rho, so that an episode's actions
 do not depend on the episode the environment ran before.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -73,8 +74,9 @@ def _osqp():
     try:
         import osqp
     except ImportError:
-        raise ImportError("agents.mpc needs the OSQP solver: pip install 'rotbeam-env[mpc]' "
-                          "(or pip install 'osqp>=1.0')") from None
+        raise ImportError(
+            "agents.mpc needs the OSQP solver: pip install 'rotbeam-env[mpc]' (or pip install 'osqp>=1.0')"
+        ) from None
     return osqp
 
 
@@ -85,11 +87,32 @@ class CondensedQP:
     perturbations of the LQR law u_k = u_ff,k - K x_k + c_k and the strain slacks. `solve` changes
     only the linear term and the bounds; the matrices stay those of the setup."""
 
-    def __init__(self, rm: ReducedModel, D: float, Q, R: float, P_N, K, horizon: int, offsets, max_accel: float,
-                 strain_limit: float | None, penalty: float, settings: dict, warm: str):
+    def __init__(
+        self,
+        rm: ReducedModel,
+        D: float,
+        Q,
+        R: float,
+        P_N,
+        K,
+        horizon: int,
+        offsets,
+        max_accel: float,
+        strain_limit: float | None,
+        penalty: float,
+        settings: dict,
+        warm: str,
+    ):
         osqp = _osqp()
         N, nz = int(horizon), rm.nz
-        self.N, self.nz, self.umax, self.limit, self.penalty, self.warm = N, nz, float(max_accel), strain_limit, penalty, warm
+        self.N, self.nz, self.umax, self.limit, self.penalty, self.warm = (
+            N,
+            nz,
+            float(max_accel),
+            strain_limit,
+            penalty,
+            warm,
+        )
         self.A, self.b = rm.A, rm.B[:, 0]
         K = np.asarray(K, float).reshape(nz)
         Phi = rm.A - np.outer(self.b, K)  # the LQR closed loop
@@ -101,10 +124,10 @@ class CondensedQP:
             Pk[k + 1] = Phi @ Pk[k]
         L = np.zeros((N + 1, nz, nv))
         for k in range(N + 1):
-            L[k, :, N:N + nz] = Pk[k]
+            L[k, :, N : N + nz] = Pk[k]
             for j in range(k):
                 L[k, :, j] = Pk[k - 1 - j] @ self.b
-                L[k, :, N + nz + j * nz:N + nz + (j + 1) * nz] = -Pk[k - 1 - j]
+                L[k, :, N + nz + j * nz : N + nz + (j + 1) * nz] = -Pk[k - 1 - j]
         a = -np.einsum("i,kiv->kv", K, L[:N])  # u_k - u_ff,k = a_k . v
         a[np.arange(N), np.arange(N)] += 1.0
         W = np.broadcast_to(Q, (N + 1, nz, nz)).copy()
@@ -119,7 +142,7 @@ class CondensedQP:
             # root strain at the recording instants tau_j of interval k: e A_tau z_k + (e B_tau + D) u_k,
             # z_k = x_k + r_k, in units of the allowable
             e = np.zeros(nz)
-            e[2:2 + rm.k] = rm.strain
+            e[2 : 2 + rm.k] = rm.strain
             At = [zoh(rm.F, rm.G, tau) for tau in offsets]
             self.cA = np.stack([e @ A for A, _ in At]) / strain_limit  # (m, nz)
             self.cb = np.array([e @ B[:, 0] + D for _, B in At]) / strain_limit  # (m,)
@@ -127,8 +150,12 @@ class CondensedQP:
             E = (np.einsum("ja,kav->kjv", self.cA, L[:N]) + self.cb[None, :, None] * a[:, None, :]).reshape(N * m, nv)
             self.Ge = E[:, N:]
             S = sp.kron(sp.eye(N), np.ones((m, 1)))
-            rows = [sp.hstack([sp.csc_matrix(rows[0]), sp.csc_matrix((N, N))]), sp.hstack([E[:, :N], -S]),
-                    sp.hstack([E[:, :N], S]), sp.hstack([sp.csc_matrix((N, N)), sp.eye(N)])]
+            rows = [
+                sp.hstack([sp.csc_matrix(rows[0]), sp.csc_matrix((N, N))]),
+                sp.hstack([E[:, :N], -S]),
+                sp.hstack([E[:, :N], S]),
+                sp.hstack([sp.csc_matrix((N, N)), sp.eye(N)]),
+            ]
             lo += [-np.inf * np.ones(N * m), -np.ones(N * m), np.zeros(N)]
             hi += [np.ones(N * m), np.inf * np.ones(N * m), np.inf * np.ones(N)]
             P.append(penalty * np.eye(N))
@@ -167,8 +194,8 @@ class CondensedQP:
             q[N:] = self.penalty  # the L1 part of the slack penalty
             M = N * self.m
             eps_free = self.Ge @ xw + (r[:N] @ self.cA.T).ravel() + np.outer(u_ff, self.cb).ravel()
-            u[N:N + M] -= eps_free
-            l[N + M:N + 2 * M] -= eps_free
+            u[N : N + M] -= eps_free
+            l[N + M : N + 2 * M] -= eps_free
         self.prob.update(q=q, l=l, u=u)
         if self.warm == "cold":
             self.prob.warm_start(x=np.zeros(self.nx), y=np.zeros(self.nc))

@@ -16,6 +16,7 @@ damped), so their mean root strain is the static correction of the mode-accelera
 a feedthrough of u into the strain (SlewFlexible-v1: D = -2.6e-7 against -3.8e-5 per rad/s^2 for
 all modes: the 2-mode model alone misses 0.7 % of the quasi-static strain).
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -38,8 +39,18 @@ def modal_model(omega, c, fT, Phi, row, tip: int, n_modes: int, dt: float) -> tu
     strain = np.asarray(row, float) @ Phi
     F, G = continuous_matrices(omega[:k], c[:k], fT[:k])
     A, B = zoh(F, G, dt)
-    rm = ReducedModel(omega=omega[:k].copy(), c=c[:k].copy(), fT=fT[:k].copy(), tip=Phi[tip, :k].copy(),
-                      strain=strain[:k].copy(), dt=dt, F=F, G=G, A=A, B=B)
+    rm = ReducedModel(
+        omega=omega[:k].copy(),
+        c=c[:k].copy(),
+        fT=fT[:k].copy(),
+        tip=Phi[tip, :k].copy(),
+        strain=strain[:k].copy(),
+        dt=dt,
+        F=F,
+        G=G,
+        A=A,
+        B=B,
+    )
     return rm, float(-np.sum(strain[k:] * fT[k:] / omega[k:] ** 2))
 
 
@@ -55,13 +66,21 @@ def episode_models(config: EnvConfig, params: Mapping, n_modes: int = 2) -> list
         raise TypeError(f"plant must be a mapping of parameter -> value, got {type(params).__name__}")
     sizes = {int(np.size(v)) for v in params.values()} - {1}
     if len(sizes) > 1:
-        raise ValueError(f"plant parameters have lengths {sorted(sizes)}: give numbers or arrays of one length "
-                         "(one entry per environment of the batch)")
+        raise ValueError(
+            f"plant parameters have lengths {sorted(sizes)}: give numbers or arrays of one length "
+            "(one entry per environment of the batch)"
+        )
     n = sizes.pop() if sizes else 1
-    p = randomize.check_params(config, model_from_config(config.plant).k_auto,
-                               {k: np.reshape(v, (n,)) if np.size(v) == n else v for k, v in params.items()}, n)
+    p = randomize.check_params(
+        config,
+        model_from_config(config.plant).k_auto,
+        {k: np.reshape(v, (n,)) if np.size(v) == n else v for k, v in params.items()},
+        n,
+    )
     plant = Plant(config, n, p)
     s = plant.stepper.system
     row = np.broadcast_to(plant.stepper.probes["root_strain"][0], (n, plant.model.n))
-    return [modal_model(s.omega[b], s.c[b], s.fT[b], s.Phi[b], row[b], plant.model.tip_v, n_modes,
-                        config.control.dt) for b in range(n)]
+    return [
+        modal_model(s.omega[b], s.c[b], s.fT[b], s.Phi[b], row[b], plant.model.tip_v, n_modes, config.control.dt)
+        for b in range(n)
+    ]

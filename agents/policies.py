@@ -9,6 +9,7 @@ in [-1, 1]. Policies: see POLICIES and `make_policy`.
 The observation decoding and the zero-order hold of the reference are those of the base class,
 `agents.rule.RulePolicy`.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -70,9 +71,11 @@ class ShapedPolicy(RulePolicy):
         self.shaper = make_shaper(self.shaper_name, self.omega1, self.zeta1)
         lo = config.support("task.T0")[0]
         if lo <= self.shaper.duration:
-            raise ValueError(f"policy {self.name!r}: the shortest manoeuvre time T0 = {lo:.4g} s of this environment is not "
-                             f"longer than the {self.shaper_name} shaper ({self.shaper.duration:.4g} s at the nominal "
-                             f"first frequency {self.omega1:.4g} rad/s)")
+            raise ValueError(
+                f"policy {self.name!r}: the shortest manoeuvre time T0 = {lo:.4g} s of this environment is not "
+                f"longer than the {self.shaper_name} shaper ({self.shaper.duration:.4g} s at the nominal "
+                f"first frequency {self.omega1:.4g} rad/s)"
+            )
 
     def reference(self, target, T0):
         return shaped_bangbang(target, T0, self.shaper)
@@ -96,7 +99,9 @@ class ZVDPolicy(ShapedPolicy):
     name, shaper_name = "zvd", "zvd"
 
 
-_CLASSES = {c.name: c for c in (Eq38Policy, Eq39Policy, CycloidalPolicy, BangBangPolicy, ZVPolicy, ZVDPolicy, LQRPolicy)}
+_CLASSES = {
+    c.name: c for c in (Eq38Policy, Eq39Policy, CycloidalPolicy, BangBangPolicy, ZVPolicy, ZVDPolicy, LQRPolicy)
+}
 assert tuple(_CLASSES) == POLICIES
 
 

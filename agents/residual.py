@@ -11,6 +11,7 @@ feedback also rejects the correction's own effect on the hub angle, so explorati
 spoil the positioning. A stateful base (the LQR's Kalman filter) keeps its state between calls,
 reset at every episode start.
 """
+
 from __future__ import annotations
 
 import gymnasium as gym
@@ -21,7 +22,9 @@ from .policies import make_policy
 
 def composite_action(base_action: np.ndarray, correction: np.ndarray, scale: float) -> np.ndarray:
     """clip(base + scale correction, -1, 1), float32, shapes (N, 1) or (1,)."""
-    return np.clip(np.asarray(base_action, float) + scale * np.clip(correction, -1.0, 1.0), -1.0, 1.0).astype(np.float32)
+    return np.clip(np.asarray(base_action, float) + scale * np.clip(correction, -1.0, 1.0), -1.0, 1.0).astype(
+        np.float32
+    )
 
 
 class ResidualAction(gym.ActionWrapper):

@@ -30,6 +30,7 @@ its 0.43 mm are the other modes and the terms that model leaves out.) On SlewFle
 whose random plant moves omega_1 by a few per cent only, ZVD stays the better shaper (64 held-out
 episodes: residual RMS 0.67 mm against 0.84 zvdd, 1.14 ei, 1.17 si; benchmarks/mpc.py).
 """
+
 from __future__ import annotations
 
 import math
@@ -47,13 +48,20 @@ class RobustShapedPolicy(RulePolicy):
 
     shaper_name = "zvdd"
 
-    def __init__(self, config: EnvConfig, omega_range: tuple[float, float] | None = None, ratio: float = 1.6,
-                 vtol: float | None = None):
+    def __init__(
+        self,
+        config: EnvConfig,
+        omega_range: tuple[float, float] | None = None,
+        ratio: float = 1.6,
+        vtol: float | None = None,
+    ):
         super().__init__(config)
         self.omega1, self.zeta1 = nominal_first_mode(config)
         if omega_range is None:
             if not (math.isfinite(ratio) and ratio >= 1.0):
-                raise ValueError(f"ratio = {ratio!r} is not admissible: must be a finite number >= 1 (omega_hi / omega_lo)")
+                raise ValueError(
+                    f"ratio = {ratio!r} is not admissible: must be a finite number >= 1 (omega_hi / omega_lo)"
+                )
             omega_range = (self.omega1 / math.sqrt(ratio), self.omega1 * math.sqrt(ratio))
         lo, hi = (float(v) for v in omega_range)
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
@@ -61,11 +69,15 @@ class RobustShapedPolicy(RulePolicy):
         self.omega_range = (lo, hi)
         shortest = config.support("task.T0")[0]
         self.shaper = self.design(lo, hi, self.zeta1, vtol, shortest)
-        self.vtol = float(residual_vibration(self.shaper, np.linspace(lo, hi, 512), self.zeta1).max())  # worst V over the range
+        self.vtol = float(
+            residual_vibration(self.shaper, np.linspace(lo, hi, 512), self.zeta1).max()
+        )  # worst V over the range
         if shortest <= self.shaper.duration:
-            raise ValueError(f"policy {self.name!r}: the shortest manoeuvre time T0 = {shortest:.4g} s of this environment is "
-                             f"not longer than the {self.shaper_name} shaper ({self.shaper.duration:.4g} s for "
-                             f"[{lo:.4g}, {hi:.4g}] rad/s)")
+            raise ValueError(
+                f"policy {self.name!r}: the shortest manoeuvre time T0 = {shortest:.4g} s of this environment is "
+                f"not longer than the {self.shaper_name} shaper ({self.shaper.duration:.4g} s for "
+                f"[{lo:.4g}, {hi:.4g}] rad/s)"
+            )
 
     def design(self, lo: float, hi: float, zeta: float, vtol: float | None, longest: float):
         """The shaper for [lo, hi] [rad/s] (it must be shorter than `longest` [s], the shortest T0)."""
@@ -107,5 +119,7 @@ class SIPolicy(RobustShapedPolicy):
         try:
             return si(lo, hi, zeta, 0.05 if vtol is None else vtol, max_duration=longest)
         except ValueError as err:
-            raise ValueError(f"policy {self.name!r}: the shortest manoeuvre time T0 = {longest:.4g} s of this environment "
-                             f"is too short: {err}") from None
+            raise ValueError(
+                f"policy {self.name!r}: the shortest manoeuvre time T0 = {longest:.4g} s of this environment "
+                f"is too short: {err}"
+            ) from None

@@ -33,7 +33,6 @@ from rotbeam_env.envs.core import FULL_MODES
 from rotbeam_env.laws import Law
 
 
-
 def signal_columns(cfg: EnvConfig) -> dict[str, int]:
     """Column of each observed signal in the observation vector (the config's observation.signals order)."""
     return {name: i for i, name in enumerate(cfg.signals)}
@@ -84,8 +83,10 @@ class RulePolicy:
         self.columns = signal_columns(config)
         missing = {"time_left", "target", "T0"} - set(self.columns)
         if missing:
-            raise ValueError(f"policy {self.name!r} reads the task from the observation, but observation.signals "
-                             f"{list(config.signals)} lacks {sorted(missing)}")
+            raise ValueError(
+                f"policy {self.name!r} reads the task from the observation, but observation.signals "
+                f"{list(config.signals)} lacks {sorted(missing)}"
+            )
 
     # -- the profile -----------------------------------------------------------------------------
     def reference(self, target: np.ndarray, T0: np.ndarray) -> Law:

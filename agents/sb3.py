@@ -15,6 +15,7 @@ Normalisation (VecNormalize) and episode statistics (VecMonitor) are the caller'
 
 Stable-Baselines3 is imported here only (never from rotbeam_env).
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -57,27 +58,42 @@ class RotbeamSB3VecEnv(VecEnv):
     are repeated. `set_attr` sets a shared attribute (all indices only).
     """
 
-    def __init__(self, env_id_or_vector_env: str | gym.vector.VectorEnv, num_envs: int | None = None,
-                 seed: int | None = None, **kwargs: Any):
+    def __init__(
+        self,
+        env_id_or_vector_env: str | gym.vector.VectorEnv,
+        num_envs: int | None = None,
+        seed: int | None = None,
+        **kwargs: Any,
+    ):
         if isinstance(env_id_or_vector_env, str):
             n = 1 if num_envs is None else num_envs
-            venv = gym.make_vec(env_id_or_vector_env, num_envs=n, vectorization_mode="vector_entry_point",
-                                autoreset_mode=AutoresetMode.SAME_STEP, **kwargs)
+            venv = gym.make_vec(
+                env_id_or_vector_env,
+                num_envs=n,
+                vectorization_mode="vector_entry_point",
+                autoreset_mode=AutoresetMode.SAME_STEP,
+                **kwargs,
+            )
         elif isinstance(env_id_or_vector_env, gym.vector.VectorEnv):
             if kwargs:
-                raise ValueError(f"keyword arguments {sorted(kwargs)} are only for building from an id; "
-                                 "got an existing vector env")
+                raise ValueError(
+                    f"keyword arguments {sorted(kwargs)} are only for building from an id; got an existing vector env"
+                )
             venv = env_id_or_vector_env
             if num_envs is not None and num_envs != venv.num_envs:
                 raise ValueError(f"num_envs = {num_envs!r} does not match the vector env's num_envs = {venv.num_envs}")
         else:
-            raise TypeError(f"expected a registered id or a RotbeamVectorEnv, got {type(env_id_or_vector_env).__name__}")
+            raise TypeError(
+                f"expected a registered id or a RotbeamVectorEnv, got {type(env_id_or_vector_env).__name__}"
+            )
         if not isinstance(venv.unwrapped, RotbeamVectorEnv):
             raise TypeError(f"expected a RotbeamVectorEnv, got {type(venv.unwrapped).__name__}")
         mode = venv.metadata.get("autoreset_mode", venv.unwrapped.autoreset_mode)
         if mode != AutoresetMode.SAME_STEP:
-            raise ValueError(f"the vector env's autoreset_mode is {getattr(mode, 'value', mode)!r}: "
-                             "create it with autoreset_mode=AutoresetMode.SAME_STEP ('SameStep')")
+            raise ValueError(
+                f"the vector env's autoreset_mode is {getattr(mode, 'value', mode)!r}: "
+                "create it with autoreset_mode=AutoresetMode.SAME_STEP ('SameStep')"
+            )
         self.venv = venv
         self.actions: np.ndarray | None = None
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
@@ -161,8 +177,10 @@ class RotbeamSB3VecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         idx = sorted(set(self._get_indices(indices)))
         if idx != list(range(self.num_envs)):
-            raise ValueError(f"set_attr({attr_name!r}) on indices {idx}: the batch's attributes are shared, "
-                             "set them for all environments (indices=None)")
+            raise ValueError(
+                f"set_attr({attr_name!r}) on indices {idx}: the batch's attributes are shared, "
+                "set them for all environments (indices=None)"
+            )
         setattr(self.venv.unwrapped, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
@@ -172,10 +190,13 @@ class RotbeamSB3VecEnv(VecEnv):
 
         def per_env(v) -> bool:
             return (isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == n) or (
-                isinstance(v, (list, tuple)) and len(v) == n)
+                isinstance(v, (list, tuple)) and len(v) == n
+            )
 
         if isinstance(result, dict) and result and all(per_env(v) for v in result.values()):
-            cols = {k: (v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else list(v)) for k, v in result.items()}
+            cols = {
+                k: (v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else list(v)) for k, v in result.items()
+            }
             return [{k: c[i] for k, c in cols.items()} for i in idx]
         if per_env(result):
             return [result[i] for i in idx]

@@ -53,6 +53,7 @@ bang-bang lasts Tb = T0 - Ts (Ts = t_N the shaper duration) with a = 4 psi0 / Tb
 shaped command psi''(t) = sum_i A_i psi''_base(t - t_i) ends at T0 and, since sum A_i = 1,
 turns the hub by psi0 and stops it (rate 0 at T0). Its peak acceleration stays <= a.
 """
+
 from __future__ import annotations
 
 import math
@@ -77,8 +78,10 @@ class Shaper:
     def __post_init__(self) -> None:
         a, t = np.asarray(self.amplitudes, float), np.asarray(self.times, float)
         if a.ndim != 1 or a.shape != t.shape or a.size == 0:
-            raise ValueError(f"shaper {self.name}: amplitudes {self.amplitudes} and times {self.times} must be two "
-                             "non-empty sequences of the same length")
+            raise ValueError(
+                f"shaper {self.name}: amplitudes {self.amplitudes} and times {self.times} must be two "
+                "non-empty sequences of the same length"
+            )
         if not (np.all(np.isfinite(a)) and np.all(a > 0) and abs(a.sum() - 1.0) < 1e-12):
             raise ValueError(f"shaper {self.name}: amplitudes {self.amplitudes} must be > 0 and sum to 1")
         if not (np.all(np.isfinite(t)) and t[0] == 0.0 and np.all(np.diff(t) > 0)):
@@ -164,8 +167,10 @@ class ShapedBangBang(Law):
         Law.__post_init__(self)
         bad = np.flatnonzero(self.T0 <= self.shaper.duration)
         if bad.size:
-            raise ValueError(f"shaped bang-bang ({self.shaper.name}): T0 = {float(self.T0[bad[0]])} s is not admissible: "
-                             f"must exceed the shaper duration {self.shaper.duration:.6g} s")
+            raise ValueError(
+                f"shaped bang-bang ({self.shaper.name}): T0 = {float(self.T0[bad[0]])} s is not admissible: "
+                f"must exceed the shaper duration {self.shaper.duration:.6g} s"
+            )
 
     @property
     def base_duration(self) -> np.ndarray:
@@ -280,8 +285,12 @@ def ei(omega: float, zeta: float = 0.0, vtol: float = 0.05) -> Shaper:
 
     def top(alpha):  # the hump's maximum of V minus vtol
         half = 0.5 * ei_band(vtol) * omega
-        res = minimize_scalar(lambda w: -residual_vibration(make(alpha), w, zeta), bounds=(omega - half, omega + half),
-                              method="bounded", options={"xatol": 1e-10 * omega})
+        res = minimize_scalar(
+            lambda w: -residual_vibration(make(alpha), w, zeta),
+            bounds=(omega - half, omega + half),
+            method="bounded",
+            options={"xatol": 1e-10 * omega},
+        )
         return -res.fun - vtol
 
     alpha = K * (K + vtol) / (4.0 * K**2 - vtol * (1.0 - K) ** 2)
@@ -303,8 +312,16 @@ def ei_vtol(delta: float) -> float:
     return (1.0 - c) / (3.0 + c)
 
 
-def si(omega_lo: float, omega_hi: float, zeta: float = 0.0, vtol: float = 0.05, steps_per_period: int = 16,
-       n_freq: int = 64, directions: int = 16, max_duration: float | None = None) -> Shaper:
+def si(
+    omega_lo: float,
+    omega_hi: float,
+    zeta: float = 0.0,
+    vtol: float = 0.05,
+    steps_per_period: int = 16,
+    n_freq: int = 64,
+    directions: int = 16,
+    max_duration: float | None = None,
+) -> Shaper:
     """Specified-insensitivity shaper (Singhose, Seering & Singer 1996): the shortest impulse train on the
     grid t_j = j tau, tau = Td(omega_hi) / steps_per_period, with V <= vtol over [omega_lo, omega_hi].
 
@@ -322,7 +339,9 @@ def si(omega_lo: float, omega_hi: float, zeta: float = 0.0, vtol: float = 0.05, 
     zeta = _check_zeta(zeta)
     lo, hi, vtol = float(omega_lo), float(omega_hi), float(vtol)
     if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
-        raise ValueError(f"si: the range [{omega_lo!r}, {omega_hi!r}] rad/s is not admissible: need 0 < omega_lo < omega_hi")
+        raise ValueError(
+            f"si: the range [{omega_lo!r}, {omega_hi!r}] rad/s is not admissible: need 0 < omega_lo < omega_hi"
+        )
     if not (math.isfinite(vtol) and 0.0 < vtol < 1.0):
         raise ValueError(f"vtol = {vtol!r} is not admissible: must be in (0, 1)")
     tau = _damped(hi, zeta)[0] / int(steps_per_period)
@@ -339,8 +358,15 @@ def si(omega_lo: float, omega_hi: float, zeta: float = 0.0, vtol: float = 0.05, 
         # rows Re(exp(-i phi) Z) - v cos(pi/P) <= 0 over (frequency, direction); variables (A_0..A_n, v)
         rows = (np.cos(phi)[None, :, None] * re[:, None] + np.sin(phi)[None, :, None] * im[:, None]).reshape(-1, n + 1)
         A_ub = np.hstack([rows, -math.cos(math.pi / directions) * np.ones((rows.shape[0], 1))])
-        res = linprog(np.r_[np.zeros(n + 1), 1.0], A_ub=A_ub, b_ub=np.zeros(rows.shape[0]),
-                      A_eq=np.r_[np.ones(n + 1), 0.0][None], b_eq=[1.0], bounds=[(0, None)] * (n + 2), method="highs")
+        res = linprog(
+            np.r_[np.zeros(n + 1), 1.0],
+            A_ub=A_ub,
+            b_ub=np.zeros(rows.shape[0]),
+            A_eq=np.r_[np.ones(n + 1), 0.0][None],
+            b_eq=[1.0],
+            bounds=[(0, None)] * (n + 2),
+            method="highs",
+        )
         if not res.success or res.x[-1] > 0.98 * vtol:
             continue
         a = res.x[:-1]

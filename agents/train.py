@@ -11,6 +11,7 @@ a run resumes from its last checkpoint.
 Run folder layout (OUT): model.zip (best on the held-out seeds), vecnormalize.pkl, run.yaml (the
 exact algo, env id, env config, hyperparameters, seed, residual base), checkpoints/, tb/, eval/.
 """
+
 from __future__ import annotations
 
 import json
@@ -30,8 +31,18 @@ from rotbeam_env.resources import config_path
 ALGOS = ("ppo", "sac")
 CONFIG_DIR = config_path("agents")
 #: Keys of the rl-zoo3 layout that are not algorithm constructor arguments.
-ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs", "policy_kwargs",
-            "frame_stack", "callback", "vec_env_wrapper")
+ZOO_KEYS = (
+    "n_envs",
+    "n_timesteps",
+    "policy",
+    "normalize",
+    "env_wrapper",
+    "env_kwargs",
+    "policy_kwargs",
+    "frame_stack",
+    "callback",
+    "vec_env_wrapper",
+)
 OWN_KEYS = ()
 RESIDUAL_WRAPPER = "agents.residual.ResidualAction"
 EVAL_SEED = 1_000_000  # held-out seeds start here (training seeds are small integers)
@@ -66,8 +77,10 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     allowed = set(inspect.signature(_algo_class(algo).__init__).parameters) - {"self", "env", "policy"}
     for k in hp:
         if k not in allowed and k not in ZOO_KEYS + OWN_KEYS:
-            raise TrainingError(f"{p}: {env_id}: unknown hyperparameter {k!r} for {algo.upper()}; "
-                                f"valid: {', '.join(sorted(allowed | set(ZOO_KEYS) | set(OWN_KEYS)))}")
+            raise TrainingError(
+                f"{p}: {env_id}: unknown hyperparameter {k!r} for {algo.upper()}; "
+                f"valid: {', '.join(sorted(allowed | set(ZOO_KEYS) | set(OWN_KEYS)))}"
+            )
     return hp
 
 
@@ -119,13 +132,27 @@ def make_env(env_id: str, hp: dict, n_envs: int, seed: int):
 
 
 def _last_checkpoint(out: Path) -> Path | None:
-    ck = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"), key=lambda p: int(re.findall(r"_(\d+)_steps", p.name)[0]))
+    ck = sorted(
+        (out / "checkpoints").glob("rl_model_*_steps.zip"), key=lambda p: int(re.findall(r"_(\d+)_steps", p.name)[0])
+    )
     return ck[-1] if ck else None
 
 
-def train(algo: str, env_id: str, *, timesteps: int | None = None, seed: int = 0, out: str | Path = "runs/agent",
-          config: str | Path | None = None, eval_episodes: int = 32, eval_freq: int | None = None,
-          progress: bool = True, resume: bool = True, n_envs: int | None = None, verbose: int = 0) -> dict:
+def train(
+    algo: str,
+    env_id: str,
+    *,
+    timesteps: int | None = None,
+    seed: int = 0,
+    out: str | Path = "runs/agent",
+    config: str | Path | None = None,
+    eval_episodes: int = 32,
+    eval_freq: int | None = None,
+    progress: bool = True,
+    resume: bool = True,
+    n_envs: int | None = None,
+    verbose: int = 0,
+) -> dict:
     """Train `algo` on `env_id`; returns a summary dict (also written to OUT/train.json)."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
@@ -147,9 +174,19 @@ def train(algo: str, env_id: str, *, timesteps: int | None = None, seed: int = 0
     venv, cfg = make_env(env_id, hp, n, seed)
     eval_env, _ = make_env(env_id, hp, min(eval_episodes, 32), EVAL_SEED)
 
-    run = {"algo": algo, "env": env_id, "seed": seed, "timesteps": total, "n_envs": n, "hyperparams": hp,
-           "env_config": cfg.to_dict(), "residual": residual_spec(hp), "normalize": norm,
-           "eval_seed": EVAL_SEED, "versions": _versions()}
+    run = {
+        "algo": algo,
+        "env": env_id,
+        "seed": seed,
+        "timesteps": total,
+        "n_envs": n,
+        "hyperparams": hp,
+        "env_config": cfg.to_dict(),
+        "residual": residual_spec(hp),
+        "normalize": norm,
+        "eval_seed": EVAL_SEED,
+        "versions": _versions(),
+    }
     _write(out / "run.yaml", yaml.safe_dump(json.loads(json.dumps(run, default=str)), sort_keys=False).encode())
 
     Algo = _algo_class(algo)
@@ -161,30 +198,53 @@ def train(algo: str, env_id: str, *, timesteps: int | None = None, seed: int = 0
         done = model.num_timesteps
     else:
         venv = VecNormalize(venv, gamma=float(hp.get("gamma", 0.99)), **norm)
-        model = Algo(hp.get("policy", "MlpPolicy"), venv, seed=seed, tensorboard_log=str(out / "tb"), verbose=verbose, **kwargs)
+        model = Algo(
+            hp.get("policy", "MlpPolicy"), venv, seed=seed, tensorboard_log=str(out / "tb"), verbose=verbose, **kwargs
+        )
         done = 0
     eval_env = VecNormalize(eval_env, training=False, norm_reward=False, norm_obs=norm.get("norm_obs", True))
     freq = int(eval_freq or max(total // (10 * n), 1))
-    callbacks = CallbackList([
-        CheckpointCallback(save_freq=freq, save_path=str(out / "checkpoints"), save_vecnormalize=True),
-        EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=freq, best_model_save_path=str(out / "best"),
-                     log_path=str(out / "eval"), deterministic=True,
-                     callback_on_new_best=_save_normalization(out / "best" / "vecnormalize.pkl")),
-    ])
+    callbacks = CallbackList(
+        [
+            CheckpointCallback(save_freq=freq, save_path=str(out / "checkpoints"), save_vecnormalize=True),
+            EvalCallback(
+                eval_env,
+                n_eval_episodes=eval_episodes,
+                eval_freq=freq,
+                best_model_save_path=str(out / "best"),
+                log_path=str(out / "eval"),
+                deterministic=True,
+                callback_on_new_best=_save_normalization(out / "best" / "vecnormalize.pkl"),
+            ),
+        ]
+    )
     t0 = time.perf_counter()
-    model.learn(total_timesteps=max(total - done, 0), callback=callbacks, progress_bar=progress,
-                reset_num_timesteps=last is None, tb_log_name=algo)
+    model.learn(
+        total_timesteps=max(total - done, 0),
+        callback=callbacks,
+        progress_bar=progress,
+        reset_num_timesteps=last is None,
+        tb_log_name=algo,
+    )
     wall = time.perf_counter() - t0
     # the final model and its (then frozen) normalisation; the best one on the held-out seeds too
     model.save(str(out / "final_model"))
     venv.save(str(out / "vecnormalize_final.pkl"))
     best = out / "best" / "best_model.zip"
     chosen = best if best.exists() else out / "final_model.zip"
-    stats = out / "best" / "vecnormalize.pkl" if best.exists() and (out / "best" / "vecnormalize.pkl").exists() else out / "vecnormalize_final.pkl"
+    stats = (
+        out / "best" / "vecnormalize.pkl"
+        if best.exists() and (out / "best" / "vecnormalize.pkl").exists()
+        else out / "vecnormalize_final.pkl"
+    )
     _write(out / "model.zip", chosen.read_bytes())
     _write(out / "vecnormalize.pkl", stats.read_bytes())
-    summary = {"wall_s": wall, "timesteps": int(model.num_timesteps), "resumed_from": str(last) if last else None,
-               "model": "best on held-out seeds" if best.exists() else "final"}
+    summary = {
+        "wall_s": wall,
+        "timesteps": int(model.num_timesteps),
+        "resumed_from": str(last) if last else None,
+        "model": "best on held-out seeds" if best.exists() else "final",
+    }
     _write(out / "train.json", json.dumps(summary, indent=2).encode())
     venv.close()
     eval_env.close()
@@ -220,9 +280,23 @@ def _versions() -> dict:
     import torch
 
     try:  # the code that made the run, when it is a git checkout
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parent, capture_output=True,
-                                text=True, timeout=10).stdout.strip() or None
+        commit = (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"],
+                cwd=Path(__file__).resolve().parent,
+                capture_output=True,
+                text=True,
+                timeout=10,
+            ).stdout.strip()
+            or None
+        )
     except (OSError, subprocess.SubprocessError):
         commit = None
-    return {"python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__,
-            "stable_baselines3": stable_baselines3.__version__, "gymnasium": gymnasium.__version__, "git_commit": commit}
+    return {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "gymnasium": gymnasium.__version__,
+        "git_commit": commit,
+    }

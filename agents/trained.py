@@ -11,6 +11,7 @@ on another id can warn (rotbeam_env.policy_registry.check_trained_on).
 The policies shipped in agents/trained_policies/ are registered by name (entry points of the
 group rotbeam_env.policies, pyproject.toml): `slew_flexible_ppo` below.
 """
+
 from __future__ import annotations
 
 import pickle
@@ -34,8 +35,16 @@ class TrainedPolicy:
     """A trained SB3 model with its frozen observation statistics and residual base; `trained_on`:
     the env id of its training run (None when the run folder does not record it)."""
 
-    def __init__(self, model, obs_rms, clip_obs: float, epsilon: float, residual: dict | None, config: EnvConfig,
-                 trained_on: str | None = None):
+    def __init__(
+        self,
+        model,
+        obs_rms,
+        clip_obs: float,
+        epsilon: float,
+        residual: dict | None,
+        config: EnvConfig,
+        trained_on: str | None = None,
+    ):
         self.model, self.obs_rms, self.clip_obs, self.epsilon = model, obs_rms, clip_obs, epsilon
         self.trained_on = trained_on
         self.residual = residual
@@ -45,7 +54,9 @@ class TrainedPolicy:
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_rms is None:
             return obs
-        return np.clip((obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs).astype(np.float32)
+        return np.clip(
+            (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs
+        ).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, np.float32)
@@ -84,8 +95,10 @@ def load_policy(path: str | Path, config: EnvConfig) -> TrainedPolicy:
 
     obs_size = Core(config, 1).obs_size
     if model.observation_space.shape != (obs_size,) or model.action_space.shape != (1,):
-        raise PolicyLoadError(f"policy {str(model_file)!r} does not match the environment: model spaces "
-                              f"obs {model.observation_space.shape}, action {model.action_space.shape}; env obs ({obs_size},), action (1,)")
+        raise PolicyLoadError(
+            f"policy {str(model_file)!r} does not match the environment: model spaces "
+            f"obs {model.observation_space.shape}, action {model.action_space.shape}; env obs ({obs_size},), action (1,)"
+        )
     obs_rms, clip_obs, eps = None, 10.0, 1e-8
     stats = folder / "vecnormalize.pkl"
     if stats.exists():

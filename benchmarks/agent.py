@@ -7,6 +7,7 @@ RMS ratio to the best of Eq. 39, cycloidal and ZVD, and the same on an environme
 parameters have twice their dispersions (out of the training distribution). Writes a plot of the
 tip response bands, learned against the best of those baselines.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -38,17 +39,21 @@ def row(name, res, ref=None):
     c = s["counts"]
     m = lambda k, f=1e3: f"{s[k]['mean'] * f:.3g} [{s[k]['ci_low'] * f:.3g}, {s[k]['ci_high'] * f:.3g}]"  # noqa: E731
     ratio = f"{s['residual_rms']['mean'] / ref:.2f}" if ref else ""
-    return (f"| {name} | {c['success']}/{c['episodes']} | {m('residual_rms')} | {ratio} | {m('residual_peak')} | "
-            f"{m('peak_tip_deflection')} | {m('peak_root_strain', 1e6)} | {m('final_angle_error')} | {m('final_rate_error')} | {c['diverged']} |")
+    return (
+        f"| {name} | {c['success']}/{c['episodes']} | {m('residual_rms')} | {ratio} | {m('residual_peak')} | "
+        f"{m('peak_tip_deflection')} | {m('peak_root_strain', 1e6)} | {m('final_angle_error')} | {m('final_rate_error')} | {c['diverged']} |"
+    )
 
 
 def table(cfg, policies, episodes, seed, best=None):
     results = {p: evaluate(cfg, p, episodes, seed, progress=False) for p in policies}
     best = best or min(BASELINES, key=lambda p: results[p].summary()["residual_rms"]["mean"])
     ref = results[best].summary()["residual_rms"]["mean"]
-    lines = [f"| policy | success | residual RMS [mm] | / {best} (best of eq39, cycloidal, zvd) | residual peak [mm] | peak tip [mm] | "
-             "peak root strain [1e-6] | final angle error [mrad] | final rate error [mrad/s] | diverged |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"| policy | success | residual RMS [mm] | / {best} (best of eq39, cycloidal, zvd) | residual peak [mm] | peak tip [mm] | "
+        "peak root strain [1e-6] | final angle error [mrad] | final rate error [mrad/s] | diverged |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for p, r in results.items():
         lines.append(row(Path(p).name if "/" in p else p, r, ref))
     learned = [p for p in policies if "/" in p]
@@ -56,8 +61,10 @@ def table(cfg, policies, episodes, seed, best=None):
         from rotbeam_env.evaluate import mean_ci
 
         d = mean_ci(results[learned[0]].metrics["residual_rms"] - results["lqr"].metrics["residual_rms"])
-        lines.append(f"\nPaired difference learned - lqr in residual RMS: {d['mean'] * 1e3:.4f} mm "
-                     f"[{d['ci_low'] * 1e3:.4f}, {d['ci_high'] * 1e3:.4f}] (95 %).")
+        lines.append(
+            f"\nPaired difference learned - lqr in residual RMS: {d['mean'] * 1e3:.4f} mm "
+            f"[{d['ci_low'] * 1e3:.4f}, {d['ci_high'] * 1e3:.4f}] (95 %)."
+        )
     return "\n".join(lines), results, best
 
 
@@ -65,7 +72,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default=str(ROOT / "agents" / "trained_policies" / "slew_flexible_ppo"))
     ap.add_argument("--episodes", type=int, default=400)
-    ap.add_argument("--seed", type=int, default=2_000_000, help="held-out seeds (training: small; its evaluation: 1e6+)")
+    ap.add_argument(
+        "--seed", type=int, default=2_000_000, help="held-out seeds (training: small; its evaluation: 1e6+)"
+    )
     ap.add_argument("--out", default=str(ROOT / "results" / "agent"))
     args = ap.parse_args(argv)
     cfg = load_env_config("slew_flexible")
@@ -83,8 +92,11 @@ def main(argv=None) -> int:
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [1.2, 1]})
     for ax, zoom in zip(axes, (False, True)):
-        for name, res, color in ((best, results[best], "tab:gray"), ("lqr", results["lqr"], "tab:green"),
-                                 ("learned", results[args.policy], "tab:red")):
+        for name, res, color in (
+            (best, results[best], "tab:gray"),
+            ("lqr", results["lqr"], "tab:green"),
+            ("learned", results[args.policy], "tab:red"),
+        ):
             v = res.tip_v * 1e3
             lo, hi = np.nanpercentile(v, [5, 95], axis=1)
             ax.fill_between(res.t, lo, hi, color=color, alpha=0.25, lw=0)

@@ -6,6 +6,7 @@ Held-out seeds (episode i has seed S + i; training uses small seeds, its evaluat
 Means with 95 % Student-t intervals over the non-diverged episodes; success = final angle error
 < 1e-3 rad and final rate error < 1e-3 rad/s.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,9 +36,13 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=64)
     ap.add_argument("--seed", type=int, default=2_000_000)
     ap.add_argument("--env", action="append", default=None, help="env id (repeatable; default: all)")
-    ap.add_argument("--policy", action="append", default=[], help="extra policy: a name or a saved model path (repeatable)")
+    ap.add_argument(
+        "--policy", action="append", default=[], help="extra policy: a name or a saved model path (repeatable)"
+    )
     args = ap.parse_args(argv)
-    print("| env | policy | success | residual RMS [mm] | residual peak [mm] | peak tip [mm] | peak root strain [1e-6] | final angle error [mrad] | final rate error [mrad/s] | diverged |")
+    print(
+        "| env | policy | success | residual RMS [mm] | residual peak [mm] | peak tip [mm] | peak root strain [1e-6] | final angle error [mrad] | final rate error [mrad/s] | diverged |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for env_id in args.env or list(ENVS):
         for policy in POLICIES[env_id] + args.policy:
@@ -49,10 +54,13 @@ def main(argv=None) -> int:
                 continue
             s = res.summary()
             c = s["counts"]
-            print(f"| {env_id.split('/')[-1]} | {Path(policy).name if '/' in policy else policy} | {c['success']}/{c['episodes']} | "
-                  f"{fmt(s, 'residual_rms', 1e3)} | {fmt(s, 'residual_peak', 1e3)} | {fmt(s, 'peak_tip_deflection', 1e3)} | "
-                  f"{fmt(s, 'peak_root_strain', 1e6)} | {fmt(s, 'final_angle_error', 1e3)} | {fmt(s, 'final_rate_error', 1e3)} | "
-                  f"{c['diverged']} |", flush=True)
+            print(
+                f"| {env_id.split('/')[-1]} | {Path(policy).name if '/' in policy else policy} | {c['success']}/{c['episodes']} | "
+                f"{fmt(s, 'residual_rms', 1e3)} | {fmt(s, 'residual_peak', 1e3)} | {fmt(s, 'peak_tip_deflection', 1e3)} | "
+                f"{fmt(s, 'peak_root_strain', 1e6)} | {fmt(s, 'final_angle_error', 1e3)} | {fmt(s, 'final_rate_error', 1e3)} | "
+                f"{c['diverged']} |",
+                flush=True,
+            )
             print(f"  ({policy} on {env_id}: {time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
 

@@ -5,6 +5,7 @@ Eq. 38 case (6 s) and the Eq. 39 case (4 s), over steps 20 ... 1.25 ms; prints t
 observed order log2(e(2h)/e(h)), the wall time and the real-time factor. Run:
     python benchmarks/convergence.py
 """
+
 from __future__ import annotations
 
 import time
@@ -26,7 +27,9 @@ def main():
         t = 1e-3 * np.arange(int(round(t_end / 1e-3)) + 1)
         t0 = time.perf_counter()
         ref = radau(base, law, t_end, t, rtol=1e-8)["tip_v"]
-        print(f"{name}: reference Radau rtol 1e-8 in {time.perf_counter() - t0:.1f} s; peak |tip_v| {np.abs(ref).max():.4e} m")
+        print(
+            f"{name}: reference Radau rtol 1e-8 in {time.perf_counter() - t0:.1f} s; peak |tip_v| {np.abs(ref).max():.4e} m"
+        )
         print(f"  {'step [ms]':>9} {'error':>10} {'order':>6} {'wall [s]':>9} {'real-time':>10}")
         prev = None
         for h in STEPS:

@@ -11,6 +11,7 @@ episodes, seeded), their deviation from the finest pointwise mesh, the number of
 wall time of one batched step of 64 envs. Run:
     python benchmarks/mesh.py [--episodes 32] [--elements 8 12 16 24 32] [--membrane point|average|both]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +34,10 @@ def config_with(elements: int, membrane: str = "point"):
     """The SlewFlexible-v0 config with beam.elements (and model.membrane) replaced."""
     preset = ENVS[ENV]
     items = yaml.safe_load((ENV_CONFIG_DIR / f"{preset}.yaml").read_text())["plant"]["set"]
-    items = [s for s in items if not s.startswith("beam.elements")] + [f"beam.elements={elements}",
-                                                                        f"model.membrane={membrane}"]
+    items = [s for s in items if not s.startswith("beam.elements")] + [
+        f"beam.elements={elements}",
+        f"model.membrane={membrane}",
+    ]
     return load_env_config(preset, {"plant": {"set": items}})
 
 
@@ -56,9 +59,13 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=32)
     ap.add_argument("--elements", type=int, nargs="+", default=[8, 12, 16, 24, 32])
-    ap.add_argument("--membrane", choices=["point", "average", "both"], default="both",
-                    help="model.membrane of the meshes (average: the numpy path, slower); the reference "
-                         "is the finest pointwise mesh")
+    ap.add_argument(
+        "--membrane",
+        choices=["point", "average", "both"],
+        default="both",
+        help="model.membrane of the meshes (average: the numpy path, slower); the reference "
+        "is the finest pointwise mesh",
+    )
     args = ap.parse_args()
     kinds = ["point", "average"] if args.membrane == "both" else [args.membrane]
     rows = {}
@@ -72,12 +79,16 @@ def main():
                 rows[kind, ne] = (n, f1, wall, {p: {k: float(m[k]["mean"]) for k in METRICS} for p, m in res.items()})
     ref = (kinds[0], max(args.elements))
     fine = rows[ref][3]
-    print(f"{ENV}: metrics [mm] against the mesh ({args.episodes} episodes, seed 0; deviation from "
-          f"{ref[1]} elements, membrane {ref[0]}, in brackets)")
+    print(
+        f"{ENV}: metrics [mm] against the mesh ({args.episodes} episodes, seed 0; deviation from "
+        f"{ref[1]} elements, membrane {ref[0]}, in brackets)"
+    )
     head = "".join(f"  {p + ' ' + k:>32}" for p in ("eq39", "zvd") for k in METRICS)
     print(f"{'membrane':>8} {'elements':>8} {'modes':>5} {'f1 [Hz]':>9} {'step [ms]':>9}{head}")
     for (kind, ne), (n, f1, wall, m) in rows.items():
-        cells = "".join(f"  {1e3 * m[p][k]:>22.3f} ({m[p][k] / fine[p][k] - 1:+6.1%})" for p in ("eq39", "zvd") for k in METRICS)
+        cells = "".join(
+            f"  {1e3 * m[p][k]:>22.3f} ({m[p][k] / fine[p][k] - 1:+6.1%})" for p in ("eq39", "zvd") for k in METRICS
+        )
         print(f"{kind:>8} {ne:>8} {n:>5} {f1:>9.5f} {1e3 * wall:>9.2f}{cells}")
 
 

@@ -12,6 +12,7 @@
     parameters (a vector env reset with the batch's seed, as evaluate does) and hands them to
     set_plant at every new batch.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -80,7 +81,9 @@ def main(argv=None) -> int:
     batch = min(E, 64)
 
     print(f"(a) MPC time per env-step and OSQP iterations, {args.env}, {E} episodes in batches of {batch}")
-    print("| MPC | warm start | per env-step, median [ms] | per batch step, median [ms] | evaluation [s] | iterations median / mean / max |")
+    print(
+        "| MPC | warm start | per env-step, median [ms] | per batch step, median [ms] | evaluation [s] | iterations median / mean / max |"
+    )
     print("|---|---|---|---|---|---|")
     for label, kw in (("no strain limit", {"strain_limit": None}), (f"strain <= {lim:g}", {"strain_limit": lim})):
         for warm in ("previous", "cold"):
@@ -90,28 +93,44 @@ def main(argv=None) -> int:
             wall = time.perf_counter() - t0
             it = np.concatenate(pol.iterations)
             med = float(np.median(pol.times))
-            print(f"| {label} | {warm} | {1e3 * med / batch:.3f} | {1e3 * med:.1f} | {wall:.1f} | "
-                  f"{np.median(it):.0f} / {it.mean():.1f} / {it.max()} |", flush=True)
+            print(
+                f"| {label} | {warm} | {1e3 * med / batch:.3f} | {1e3 * med:.1f} | {wall:.1f} | "
+                f"{np.median(it):.0f} / {it.mean():.1f} / {it.max()} |",
+                flush=True,
+            )
     one = Timed(MPCPolicy(cfg, strain_limit=lim))
     evaluate(cfg, one, 2, seed, batch=1, progress=False)
-    print(f"one environment (batch 1), strain limit: {1e3 * np.median(one.times):.3f} ms per step (median)\n", flush=True)
+    print(
+        f"one environment (batch 1), strain limit: {1e3 * np.median(one.times):.3f} ms per step (median)\n", flush=True
+    )
 
     print(f"(b) {args.env}: {E} episodes, seeds {seed}..{seed + E - 1}; mean ± 95 % half-width")
-    print("| policy | success | residual RMS [mm] | residual peak [mm] | peak tip [mm] | peak root strain [1e-6] | "
-          "max peak root strain [1e-6] | final angle error [mrad] | evaluation [s] |")
+    print(
+        "| policy | success | residual RMS [mm] | residual peak [mm] | peak tip [mm] | peak root strain [1e-6] | "
+        "max peak root strain [1e-6] | final angle error [mrad] | evaluation [s] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
-    policies = [("lqr", "lqr"), ("zvd", "zvd"), ("zvdd (1.6x)", ZVDDPolicy(cfg)), ("ei (1.6x)", EIPolicy(cfg)),
-                ("si (1.6x, 5 %)", SIPolicy(cfg)), ("mpc, no strain limit", MPCPolicy(cfg, strain_limit=None)),
-                (f"mpc, strain <= {lim:g}", MPCPolicy(cfg, strain_limit=lim)),
-                (f"mpc-oracle, strain <= {lim:g}", WithPlant(OracleMPCPolicy(cfg, strain_limit=lim), cfg, seed, batch))]
+    policies = [
+        ("lqr", "lqr"),
+        ("zvd", "zvd"),
+        ("zvdd (1.6x)", ZVDDPolicy(cfg)),
+        ("ei (1.6x)", EIPolicy(cfg)),
+        ("si (1.6x, 5 %)", SIPolicy(cfg)),
+        ("mpc, no strain limit", MPCPolicy(cfg, strain_limit=None)),
+        (f"mpc, strain <= {lim:g}", MPCPolicy(cfg, strain_limit=lim)),
+        (f"mpc-oracle, strain <= {lim:g}", WithPlant(OracleMPCPolicy(cfg, strain_limit=lim), cfg, seed, batch)),
+    ]
     for label, pol in policies:
         t0 = time.perf_counter()
         res = evaluate(cfg, pol, E, seed, batch=batch, progress=False)
         s, c = res.summary(), res.counts()
-        print(f"| {label} | {c['success']}/{c['episodes']} | {fmt(s, 'residual_rms', 1e3)} | {fmt(s, 'residual_peak', 1e3)} | "
-              f"{fmt(s, 'peak_tip_deflection', 1e3)} | {fmt(s, 'peak_root_strain', 1e6)} | "
-              f"{1e6 * np.nanmax(res.metrics['peak_root_strain']):.3g} | {fmt(s, 'final_angle_error', 1e3)} | "
-              f"{time.perf_counter() - t0:.1f} |", flush=True)
+        print(
+            f"| {label} | {c['success']}/{c['episodes']} | {fmt(s, 'residual_rms', 1e3)} | {fmt(s, 'residual_peak', 1e3)} | "
+            f"{fmt(s, 'peak_tip_deflection', 1e3)} | {fmt(s, 'peak_root_strain', 1e6)} | "
+            f"{1e6 * np.nanmax(res.metrics['peak_root_strain']):.3g} | {fmt(s, 'final_angle_error', 1e3)} | "
+            f"{time.perf_counter() - t0:.1f} |",
+            flush=True,
+        )
     return 0
 
 

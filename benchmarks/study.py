@@ -4,6 +4,7 @@ Prints the wall time (target 15 s on the 2-core machine) and the ratio to 400 se
 Radau runs (rtol 1e-4, analytic Jacobian), estimated from `--radau-runs` measured ones. Run:
     python benchmarks/study.py [--radau-runs 1]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,9 +37,13 @@ def main():
         radau(cfg, make_law(spec.law, **spec.law_params), spec.t_end, t, rtol=1e-4, atol_q=1e-10, atol_v=1e-7)
         walls.append(time.perf_counter() - t1)
     est = spec.samples * st.median(walls)
-    print(f"Fig. 4 study, {spec.samples} samples, {spec.t_end:g} s each: {wall:.1f} s wall end to end "
-          f"(target <= 15 s), {meta['failures']} failed")
-    print(f"  400 sequential Radau runs (rtol 1e-4), estimated from {args.radau_runs}: {est:.0f} s; ratio {est / wall:.0f}")
+    print(
+        f"Fig. 4 study, {spec.samples} samples, {spec.t_end:g} s each: {wall:.1f} s wall end to end "
+        f"(target <= 15 s), {meta['failures']} failed"
+    )
+    print(
+        f"  400 sequential Radau runs (rtol 1e-4), estimated from {args.radau_runs}: {est:.0f} s; ratio {est / wall:.0f}"
+    )
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ reads `[text] [s]` as a reference link, and mkdocs-autorefs then warns that it c
 target `s`, which fails `mkdocs build --strict`. This filter drops exactly those warnings, where the
 missing target is a unit (s, m, rad/s, N m^2, kg, Hz, -, ...). Any other missing target still warns.
 """
+
 from __future__ import annotations
 
 import logging

@@ -1,4 +1,5 @@
 """rotbeam_env: rotating nonlinear thin-walled composite beam (Piovan & Sampaio), batched; Gymnasium environments."""
+
 from gymnasium.envs.registration import register
 
 from rotbeam_env.envs.registration import ENVS, max_episode_steps

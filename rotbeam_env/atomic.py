@@ -1,4 +1,5 @@
 """Atomic file writes: a temporary file in the same folder, flushed and fsynced, then os.replace."""
+
 from __future__ import annotations
 
 import os

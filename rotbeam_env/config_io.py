@@ -26,8 +26,10 @@ def apply_overrides(config: Config, overrides: Sequence[str]) -> Config:
         if not sep or not key.strip():
             raise ConfigError(f"override {item!r} is malformed: expected KEY=VALUE, e.g. beam.length=2.5")
         if name not in _SECTIONS or not dot or not sub:
-            raise ConfigError(f"override {item!r}: unknown key {key.strip()!r}; keys are SECTION.KEY (e.g. beam.length)"
-                              f" with SECTION one of {', '.join(_SECTIONS)}")
+            raise ConfigError(
+                f"override {item!r}: unknown key {key.strip()!r}; keys are SECTION.KEY (e.g. beam.length)"
+                f" with SECTION one of {', '.join(_SECTIONS)}"
+            )
         try:
             changes.setdefault(name, {})[sub] = yaml.safe_load(text)
         except yaml.YAMLError as exc:

@@ -12,6 +12,7 @@ Summaries are over the non-diverged episodes: the sample mean of each metric and
 confidence interval of the mean from Student's t (mean -+ t_{0.975, n-1} s / sqrt(n), s the
 sample standard deviation with ddof = 1; undefined, NaN, for n < 2).
 """
+
 from __future__ import annotations
 
 import json
@@ -29,8 +30,16 @@ from rotbeam_env.envs.core import METRICS
 from rotbeam_env.envs.registration import ENVS
 
 #: Units of the metrics (core.Core.metrics).
-UNITS = {"final_angle_error": "rad", "final_rate_error": "rad/s", "residual_rms": "m", "residual_peak": "m",
-         "peak_tip_deflection": "m", "peak_root_strain": "-", "settling_time": "s", "constraint_violations": "-"}
+UNITS = {
+    "final_angle_error": "rad",
+    "final_rate_error": "rad/s",
+    "residual_rms": "m",
+    "residual_peak": "m",
+    "peak_tip_deflection": "m",
+    "peak_root_strain": "-",
+    "settling_time": "s",
+    "constraint_violations": "-",
+}
 #: Success: at rest on the target at the episode end (and not diverged).
 SUCCESS_ANGLE = 1e-3  # [rad]
 SUCCESS_RATE = 1e-3  # [rad/s]
@@ -142,9 +151,13 @@ class EvaluationResult:
         return (~self.diverged) & np.isfinite(self.metrics["settling_time"])
 
     def counts(self) -> dict[str, int]:
-        return {"episodes": self.episodes, "diverged": int(self.diverged.sum()), "valid": int(self.valid.sum()),
-                "success": int(self.success.sum()),
-                "never_settled": int(((~self.diverged) & ~np.isfinite(self.metrics["settling_time"])).sum())}
+        return {
+            "episodes": self.episodes,
+            "diverged": int(self.diverged.sum()),
+            "valid": int(self.valid.sum()),
+            "success": int(self.success.sum()),
+            "never_settled": int(((~self.diverged) & ~np.isfinite(self.metrics["settling_time"])).sum()),
+        }
 
     def summary(self) -> dict:
         """{metric: {mean, ci_low, ci_high, std, n}} over non-diverged episodes (INTERVAL), plus "counts".
@@ -152,8 +165,9 @@ class EvaluationResult:
         settling_time is summarised over the episodes that settled only (`n` says how many); the
         others are counted apart, as counts["never_settled"]."""
         ok = ~self.diverged
-        out: dict[str, Any] = {k: mean_ci(self.metrics[k][self.settled if k == "settling_time" else ok])
-                               for k in METRICS}
+        out: dict[str, Any] = {
+            k: mean_ci(self.metrics[k][self.settled if k == "settling_time" else ok]) for k in METRICS
+        }
         out["counts"] = self.counts()
         return out
 
@@ -162,12 +176,14 @@ class EvaluationResult:
         s = self.summary()
         c = s["counts"]
         n = c["episodes"] - c["diverged"]
-        lines = [f"{self.env}, policy {self.policy}: {c['episodes']} episodes (seeds {self.seed}..{self.seed + c['episodes'] - 1}), "
-                 f"{c['diverged']} diverged, {c['valid']} valid, {c['success']} succeeded "
-                 f"(angle < {SUCCESS_ANGLE:g} rad and rate < {SUCCESS_RATE:g} rad/s), "
-                 f"{c['never_settled']} never settled (settling_time over the settled ones)",
-                 f"mean and 95 % confidence interval of the mean (Student t) over the {n} non-diverged episodes",
-                 f"{'metric':<21} {'unit':<6} {'mean':>11} {'ci_low':>11} {'ci_high':>11}"]
+        lines = [
+            f"{self.env}, policy {self.policy}: {c['episodes']} episodes (seeds {self.seed}..{self.seed + c['episodes'] - 1}), "
+            f"{c['diverged']} diverged, {c['valid']} valid, {c['success']} succeeded "
+            f"(angle < {SUCCESS_ANGLE:g} rad and rate < {SUCCESS_RATE:g} rad/s), "
+            f"{c['never_settled']} never settled (settling_time over the settled ones)",
+            f"mean and 95 % confidence interval of the mean (Student t) over the {n} non-diverged episodes",
+            f"{'metric':<21} {'unit':<6} {'mean':>11} {'ci_low':>11} {'ci_high':>11}",
+        ]
         fmt = lambda v: f"{v:11.4e}" if math.isfinite(v) else f"{'-':>11}"  # noqa: E731
         for k in METRICS:
             d = s[k]
@@ -176,9 +192,20 @@ class EvaluationResult:
 
     def to_json(self) -> dict:
         """The metrics.json content: summary, interval, units and the run's identity."""
-        return _plain({**self.summary(), "interval": INTERVAL, "units": UNITS, "env": self.env, "policy": self.policy,
-                       "seed": self.seed, "episodes": self.episodes, "batch": self.batch, "wall_s": self.wall_s,
-                       "success_rule": {"final_angle_error_below": SUCCESS_ANGLE, "final_rate_error_below": SUCCESS_RATE}})
+        return _plain(
+            {
+                **self.summary(),
+                "interval": INTERVAL,
+                "units": UNITS,
+                "env": self.env,
+                "policy": self.policy,
+                "seed": self.seed,
+                "episodes": self.episodes,
+                "batch": self.batch,
+                "wall_s": self.wall_s,
+                "success_rule": {"final_angle_error_below": SUCCESS_ANGLE, "final_rate_error_below": SUCCESS_RATE},
+            }
+        )
 
     def save(self, out_dir: str | Path) -> list[Path]:
         """Write metrics.json, episodes.npz and tip_bands.png into out_dir (atomically); return the paths."""
@@ -189,10 +216,20 @@ class EvaluationResult:
         meta = self.to_json()
         meta["config"] = self.config
         atomic_write(paths[0], lambda f: f.write(json.dumps(_plain(meta), indent=2, default=str).encode()))
-        arrays = {**{k: v for k, v in self.metrics.items()}, **{f"param:{k}": v for k, v in self.params.items()},
-                  "diverged": self.diverged, "valid": self.valid, "success": self.success, "seeds": self.seeds,
-                  "T0": self.T0, "target": self.target, "steps": self.steps, "t": self.t, "tip_v": self.tip_v,
-                  "meta": np.array(json.dumps(_plain(meta), default=str))}
+        arrays = {
+            **{k: v for k, v in self.metrics.items()},
+            **{f"param:{k}": v for k, v in self.params.items()},
+            "diverged": self.diverged,
+            "valid": self.valid,
+            "success": self.success,
+            "seeds": self.seeds,
+            "T0": self.T0,
+            "target": self.target,
+            "steps": self.steps,
+            "t": self.t,
+            "tip_v": self.tip_v,
+            "meta": np.array(json.dumps(_plain(meta), default=str)),
+        }
         atomic_write(paths[1], lambda f: np.savez(f, **arrays))
         fig = tip_bands(self)
         try:
@@ -222,8 +259,11 @@ def tip_bands(res: EvaluationResult):
     ax.grid(alpha=0.3)
     ax.legend(loc="best")
     c = res.counts()
-    ax.set_title(f"{res.env}, policy {res.policy}: {c['episodes'] - c['diverged']} of {c['episodes']} episodes "
-                 f"(seed {res.seed})", fontsize=9)
+    ax.set_title(
+        f"{res.env}, policy {res.policy}: {c['episodes'] - c['diverged']} of {c['episodes']} episodes "
+        f"(seed {res.seed})",
+        fontsize=9,
+    )
     return fig
 
 
@@ -264,8 +304,9 @@ def _run_batch(env, policy, seed: int) -> dict[str, np.ndarray]:
     return {**final, "params": params, "T0": T0, "target": target, "tip": tip}
 
 
-def evaluate(env_id_or_config: str | EnvConfig, policy, episodes: int, seed: int, batch: int = 64,
-             progress: bool | None = None) -> EvaluationResult:
+def evaluate(
+    env_id_or_config: str | EnvConfig, policy, episodes: int, seed: int, batch: int = 64, progress: bool | None = None
+) -> EvaluationResult:
     """Run `episodes` episodes of `policy` (an object with SB3-style predict, a registered policy name,
     or the path of a saved run) on the env (a registered id or an EnvConfig), in batches of at most `batch`.
 
@@ -314,10 +355,20 @@ def evaluate(env_id_or_config: str | EnvConfig, policy, episodes: int, seed: int
     S = env0.max_episode_steps
     cat = lambda key: np.concatenate([p[key] for p in parts])  # noqa: E731
     return EvaluationResult(
-        env=label, policy=policy_label, seed=seed, batch=batch,
-        metrics={k: cat(k) for k in METRICS}, diverged=cat("diverged"), valid=cat("valid"),
+        env=label,
+        policy=policy_label,
+        seed=seed,
+        batch=batch,
+        metrics={k: cat(k) for k in METRICS},
+        diverged=cat("diverged"),
+        valid=cat("valid"),
         params={k: np.concatenate([p["params"][k] for p in parts]) for k in parts[0]["params"]},
-        seeds=seed + np.arange(episodes), T0=cat("T0"), target=cat("target"), steps=cat("steps"),
-        t=cfg.control.dt * np.arange(S + 1), tip_v=np.concatenate([p["tip"] for p in parts], axis=1),
-        wall_s=time.perf_counter() - t_start, config=_plain(cfg.to_dict()),
+        seeds=seed + np.arange(episodes),
+        T0=cat("T0"),
+        target=cat("target"),
+        steps=cat("steps"),
+        t=cfg.control.dt * np.arange(S + 1),
+        tip_v=np.concatenate([p["tip"] for p in parts], axis=1),
+        wall_s=time.perf_counter() - t_start,
+        config=_plain(cfg.to_dict()),
     )

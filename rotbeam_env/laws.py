@@ -46,8 +46,9 @@ class Law(abc.ABC):
             except (TypeError, ValueError):
                 raise ValueError(self._bad(p, raw, p)) from None
             if v.ndim > 1:
-                raise ValueError(f"law {self.name}: {p} must be a scalar or a 1-D array of shape (B,), "
-                                 f"got shape {v.shape}")
+                raise ValueError(
+                    f"law {self.name}: {p} must be a scalar or a 1-D array of shape (B,), got shape {v.shape}"
+                )
             values[p] = np.atleast_1d(v)
         try:
             shape = np.broadcast_shapes(*(v.shape for v in values.values()))
@@ -309,8 +310,11 @@ class ConstantAcceleration(Law):
 
     def _evaluate(self, t, side):
         tau = t - self.t0
-        return (self.psi0 + self.omega0 * tau + 0.5 * self.accel * tau**2, self.omega0 + self.accel * tau,
-                np.broadcast_to(self.accel, np.shape(tau)).copy())
+        return (
+            self.psi0 + self.omega0 * tau + 0.5 * self.accel * tau**2,
+            self.omega0 + self.accel * tau,
+            np.broadcast_to(self.accel, np.shape(tau)).copy(),
+        )
 
     def rates(self, t, side):
         return self.omega0 + self.accel * (t - self.t0), self.accel.copy()
@@ -322,8 +326,9 @@ class ConstantAcceleration(Law):
         return np.where(self.accel == 0, np.where(self.omega0 == 0, self.t0, np.inf), np.inf)
 
 
-LAWS: dict[str, type[Law]] = {c.name: c for c in (StepAcceleration, SmoothRule, Cycloidal, SpinUp, ConstantSpeed,
-                                                  ConstantAcceleration)}
+LAWS: dict[str, type[Law]] = {
+    c.name: c for c in (StepAcceleration, SmoothRule, Cycloidal, SpinUp, ConstantSpeed, ConstantAcceleration)
+}
 
 
 def make_law(name: str, **params) -> Law:

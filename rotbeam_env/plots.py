@@ -1,4 +1,5 @@
 """Figures people look at: tip-displacement histories and Campbell diagrams (matplotlib, Agg)."""
+
 from __future__ import annotations
 
 import matplotlib
@@ -28,8 +29,15 @@ def campbell(speeds: np.ndarray, freqs: np.ndarray, kinds) -> plt.Figure:
     kinds = np.asarray(kinds)
     for j in range(freqs.shape[1]):
         axial = np.mean(kinds[:, j] == "axial") > 0.5
-        ax.plot(speeds, freqs[:, j], "--" if axial else "-", color="C1" if axial else "C0",
-                label=("axial" if axial else "bending") if j == 0 or axial != (np.mean(kinds[:, j - 1] == "axial") > 0.5) else None)
+        ax.plot(
+            speeds,
+            freqs[:, j],
+            "--" if axial else "-",
+            color="C1" if axial else "C0",
+            label=("axial" if axial else "bending")
+            if j == 0 or axial != (np.mean(kinds[:, j - 1] == "axial") > 0.5)
+            else None,
+        )
     ax.plot(speeds, speeds / (2 * np.pi), ":", color="k", lw=0.8, label="1 per rev")
     ax.set_xlabel("hub speed [rad/s]")
     ax.set_ylabel("frequency [Hz]")
@@ -47,8 +55,9 @@ def study_bands(data, title: str = "", window: tuple[float, float] | None = None
     t = data["t"]
     fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
     level = float(data["level"])
-    ax.fill_between(t, 1e3 * data["low"], 1e3 * data["high"], color="C0", alpha=0.3, lw=0,
-                    label=f"{100 * level:g} % band")
+    ax.fill_between(
+        t, 1e3 * data["low"], 1e3 * data["high"], color="C0", alpha=0.3, lw=0, label=f"{100 * level:g} % band"
+    )
     ax.plot(t, 1e3 * data["mean"], color="C0", lw=0.9, label="sample mean")
     ax.plot(t, 1e3 * data["mean_model"], color="k", lw=0.6, ls="--", label="mean model")
     ax.set_xlabel("t [s]")

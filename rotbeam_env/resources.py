@@ -5,6 +5,7 @@ top-level `configs/` folder there); in a source tree without an install they are
 folder directly. Either way `configs()` is a real directory, so that a config file can name
 another one relative to itself (a study names its beam file).
 """
+
 from __future__ import annotations
 
 from functools import cache

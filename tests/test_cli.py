@@ -1,4 +1,5 @@
 """The `rotbeam` command line: help, JSON contracts, files written, and clear errors."""
+
 from __future__ import annotations
 
 import json
@@ -46,8 +47,28 @@ def test_modes_gyroscopic_and_speed(capsys):
 
 def test_simulate_writes_npz_and_json(tmp_path, capsys):
     out, png = tmp_path / "r.npz", tmp_path / "r.png"
-    code = main(["simulate", "--law", "eq39", "--law-param", "psi0=2", "--law-param", "T0=2", "--t-end", "0.5",
-                 "--dt-out", "0.01", "--out", str(out), "--plot", str(png), "--json", "--set", "beam.elements=8"])
+    code = main(
+        [
+            "simulate",
+            "--law",
+            "eq39",
+            "--law-param",
+            "psi0=2",
+            "--law-param",
+            "T0=2",
+            "--t-end",
+            "0.5",
+            "--dt-out",
+            "0.01",
+            "--out",
+            str(out),
+            "--plot",
+            str(png),
+            "--json",
+            "--set",
+            "beam.elements=8",
+        ]
+    )
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
     for key in ("tip_v_min", "tip_v_max", "wall_s", "steps"):
@@ -63,8 +84,26 @@ def test_simulate_writes_npz_and_json(tmp_path, capsys):
 
 def test_campbell_plot_and_data(tmp_path, capsys):
     png, js = tmp_path / "c.png", tmp_path / "c.json"
-    assert main(["campbell", "--omega-max", "200", "--points", "3", "--count", "2", "--out", str(png), "--data", str(js),
-                 "--set", "beam.elements=8"]) == 0
+    assert (
+        main(
+            [
+                "campbell",
+                "--omega-max",
+                "200",
+                "--points",
+                "3",
+                "--count",
+                "2",
+                "--out",
+                str(png),
+                "--data",
+                str(js),
+                "--set",
+                "beam.elements=8",
+            ]
+        )
+        == 0
+    )
     data = json.loads(js.read_text())
     f = np.array(data["frequencies_hz"])
     assert f.shape == (3, 2) and f[-1, 0] > f[0, 0]  # geometric stiffening raises f1 with speed
@@ -113,6 +152,10 @@ def test_sensitivity_json_contract(tiny_study, capsys):
         for v in ("V3", "V5", "V6"):
             d, ref = data["indices"][q][v], lib["indices"][q][v]
             for k in ("S1", "ST"):
-                assert d[k] == pytest.approx(ref[k], rel=1e-12) and d[f"{k}_conf"] == pytest.approx(ref[f"{k}_conf"], rel=1e-12)
+                assert d[k] == pytest.approx(ref[k], rel=1e-12) and d[f"{k}_conf"] == pytest.approx(
+                    ref[f"{k}_conf"], rel=1e-12
+                )
                 assert ref[f"{k}_conf"] > 0  # a real bootstrap spread, so the check below can tell the ends apart
-                assert d[f"{k}_interval"] == pytest.approx([ref[k] - ref[f"{k}_conf"], ref[k] + ref[f"{k}_conf"]], rel=1e-12)
+                assert d[f"{k}_interval"] == pytest.approx(
+                    [ref[k] - ref[f"{k}_conf"], ref[k] + ref[f"{k}_conf"]], rel=1e-12
+                )

@@ -18,8 +18,14 @@ from rotbeam_env.config import (
 )
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-KANE_SECTION = ["section.type=direct", "section.EA=2.8e7", "section.EI=1.4e4", "section.GAs=inf",
-                "section.rhoA=1.2", "section.rhoI=0"]
+KANE_SECTION = [
+    "section.type=direct",
+    "section.EA=2.8e7",
+    "section.EI=1.4e4",
+    "section.GAs=inf",
+    "section.rhoA=1.2",
+    "section.rhoI=0",
+]
 
 
 def _leaves(d, prefix=""):
@@ -59,9 +65,18 @@ def test_kane_yaml():
     s = c.section
     assert (s.EA, s.EI, s.GAs, s.rhoA, s.rhoI, s.EI4, s.GI) == (2.8e7, 1.4e4, math.inf, 1.2, 0.0, 0.0, 0.0)
     assert (c.hub.k_v, c.hub.k_theta, c.damping.zeta) == ("rigid", "rigid", (0.0, 0.0))
-    assert c == apply_overrides(Config(), [*KANE_SECTION, "beam.length=10", "beam.hub_radius=0",
-                                           "beam.clamp_angle=0", "hub.k_v=rigid", "hub.k_theta=rigid",
-                                           "damping.zeta=[0, 0]"])
+    assert c == apply_overrides(
+        Config(),
+        [
+            *KANE_SECTION,
+            "beam.length=10",
+            "beam.hub_radius=0",
+            "beam.clamp_angle=0",
+            "hub.k_v=rigid",
+            "hub.k_theta=rigid",
+            "damping.zeta=[0, 0]",
+        ],
+    )
 
 
 @pytest.mark.parametrize("name", ["paper.yaml", "kane.yaml"])
@@ -75,8 +90,13 @@ def test_round_trip_through_dict_and_yaml(name):
 
 def test_round_trip_material_mapping_and_numbers():
     ply = {"E1": 144e9, "E2": 9.65e9, "G12": 4.14e9, "nu12": 0.3, "rho": 1389}
-    c = Config.from_dict({"section": {"material": ply, "shear_coefficient": 0.75, "layup": [45, -45, -45, 45]},
-                          "hub": {"k_v": 9.216e10, "k_theta": "rigid"}, "integrator": {"dt": 1e-3}})
+    c = Config.from_dict(
+        {
+            "section": {"material": ply, "shear_coefficient": 0.75, "layup": [45, -45, -45, 45]},
+            "hub": {"k_v": 9.216e10, "k_theta": "rigid"},
+            "integrator": {"dt": 1e-3},
+        }
+    )
     assert Config.from_dict(yaml.safe_load(yaml.safe_dump(c.to_dict()))) == c
     assert c.get("section.material.E1") == 144e9 and c.get("section.shear_coefficient") == 0.75
     hash(c)  # frozen, hashable
@@ -89,9 +109,15 @@ def test_frozen():
 
 def test_overrides_change_exactly_the_named_keys():
     base = Config()
-    items = {"beam.length": ("2.5", 2.5), "section.layup": ("[0,90,90,0]", (0.0, 90.0, 90.0, 0.0)),
-             "hub.k_v": ("rigid", "rigid"), "model.nonlinear": ("false", False), "integrator.rtol": ("1e-7", 1e-7),
-             "beam.elements": ("40", 40), "damping.zeta": ("[0.02, 0.05]", (0.02, 0.05))}
+    items = {
+        "beam.length": ("2.5", 2.5),
+        "section.layup": ("[0,90,90,0]", (0.0, 90.0, 90.0, 0.0)),
+        "hub.k_v": ("rigid", "rigid"),
+        "model.nonlinear": ("false", False),
+        "integrator.rtol": ("1e-7", 1e-7),
+        "beam.elements": ("40", 40),
+        "damping.zeta": ("[0.02, 0.05]", (0.02, 0.05)),
+    }
     for key, (text, value) in items.items():
         c = apply_overrides(base, [f"{key}={text}"])
         assert c.get(key) == value
@@ -173,17 +199,23 @@ def test_bad_override_raises_config_error_naming_key_and_value(overrides, key, v
     assert isinstance(info.value, ValueError)
 
 
-@pytest.mark.parametrize("data, key, value", [
-    ({"beam": {"length": -1.0}}, "beam.length", "-1.0"),
-    ({"beam": {"elements": 2.5}}, "beam.elements", "2.5"),
-    ({"beam": {"lenght": 2.0}}, "beam.lenght", "2.0"),
-    ({"beams": {}}, "beams", "{}"),
-    ({"section": {"type": "box", "EI": 1.0}}, "section.EI", "1.0"),
-    ({"section": {"type": "direct", "EA": 1.0, "EI": 1.0, "GAs": 1.0, "rhoA": 1.0, "rhoI": 0, "wall": 0.002}},
-     "section.wall", "0.002"),
-    ({"model": {"nonlinear": "yes"}}, "model.nonlinear", "yes"),
-    ({"hub": 3}, "hub", "3"),
-])
+@pytest.mark.parametrize(
+    "data, key, value",
+    [
+        ({"beam": {"length": -1.0}}, "beam.length", "-1.0"),
+        ({"beam": {"elements": 2.5}}, "beam.elements", "2.5"),
+        ({"beam": {"lenght": 2.0}}, "beam.lenght", "2.0"),
+        ({"beams": {}}, "beams", "{}"),
+        ({"section": {"type": "box", "EI": 1.0}}, "section.EI", "1.0"),
+        (
+            {"section": {"type": "direct", "EA": 1.0, "EI": 1.0, "GAs": 1.0, "rhoA": 1.0, "rhoI": 0, "wall": 0.002}},
+            "section.wall",
+            "0.002",
+        ),
+        ({"model": {"nonlinear": "yes"}}, "model.nonlinear", "yes"),
+        ({"hub": 3}, "hub", "3"),
+    ],
+)
 def test_bad_mapping_raises_config_error_naming_key_and_value(data, key, value):
     with pytest.raises(ConfigError) as info:
         Config.from_dict(data)
@@ -237,10 +269,12 @@ def test_section_properties_of_a_batch_equal_one_overridden_config_per_sample():
     width = 0.01 * rng.uniform(0.9, 1.1, 5)
     batch = section_properties(plant, {"section.material.E1": E1, "section.width": width})
     for i in range(5):
-        one = section_properties(plant_override(plant_override(plant, "section.material.E1", float(E1[i])),
-                                                "section.width", float(width[i])))
-        assert [getattr(batch, k)[i] for k in ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")] == \
-               [getattr(one, k) for k in ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")]
+        one = section_properties(
+            plant_override(plant_override(plant, "section.material.E1", float(E1[i])), "section.width", float(width[i]))
+        )
+        assert [getattr(batch, k)[i] for k in ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")] == [
+            getattr(one, k) for k in ("EA", "EI", "EI4", "GAs", "GI", "rhoA", "rhoI")
+        ]
     with pytest.raises(ConfigError, match=r"section\.layup: not a numeric key of section\.type = 'box'"):
         section_properties(plant, {"section.layup": np.zeros(2)})
 
@@ -255,5 +289,6 @@ def test_section_properties_of_a_batch_of_direct_sections():
     batch = section_properties(kane, {"section.EA": EA})
     for i in range(3):
         one = section_properties(apply_overrides(kane, [f"section.EA={float(EA[i])!r}"]))
-        assert [getattr(batch, k)[i] for k in ("EA", "EI", "GAs", "rhoA", "rhoI")] == \
-               [getattr(one, k) for k in ("EA", "EI", "GAs", "rhoA", "rhoI")]
+        assert [getattr(batch, k)[i] for k in ("EA", "EI", "GAs", "rhoA", "rhoI")] == [
+            getattr(one, k) for k in ("EA", "EI", "GAs", "rhoA", "rhoI")
+        ]

@@ -1,4 +1,5 @@
 """The Gymnasium environments: API conformance, determinism, batching, limits, bad input."""
+
 from __future__ import annotations
 
 import pickle
@@ -64,6 +65,7 @@ def test_reset_draws_and_echoes_parameters():
 
 def test_exact_params_change_the_plant():
     """A stiffer ply raises the first frequency: the tip rings faster under the same hub motion."""
+
     def zero_crossings(E1):
         env = gym.make(FLEX, config=QUIET)
         obs, info = env.reset(seed=0, options={"params": {"section.material.E1": E1, "task.T0": 1.5, "task.psi0": 0.3}})
@@ -71,10 +73,11 @@ def test_exact_params_change_the_plant():
         env.step(np.array([1.0], np.float32))  # one kick, then coast
         v = []
         for _ in range(60):
-            obs, *_ , info = env.step(np.array([0.0], np.float32))
+            obs, *_, info = env.step(np.array([0.0], np.float32))
             v.append(info["tip_v"])
         v = np.array(v) - np.mean(v)
         return np.sum(np.diff(np.sign(v)) != 0)
+
     assert zero_crossings(200e9) > zero_crossings(100e9)
 
 
@@ -92,8 +95,9 @@ def test_pickle_round_trip():
 def test_vector_env_equals_single_envs(mode):
     """gym.make_vec (native, one batched integrator) equals SyncVectorEnv of singles, through resets."""
     n, steps = 3, 12
-    native = gym.make_vec(FLEX, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=5,
-                          autoreset_mode=mode)
+    native = gym.make_vec(
+        FLEX, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=5, autoreset_mode=mode
+    )
     sync = SyncVectorEnv([lambda: gym.make(FLEX, max_episode_steps=5) for _ in range(n)], autoreset_mode=mode)
     assert native.metadata["autoreset_mode"] == mode
     o1, i1 = native.reset(seed=7)
@@ -233,17 +237,21 @@ def test_impulse_disturbance_excites_the_beam_at_rest():
 
 # -- bad input ---------------------------------------------------------------------------------
 
+
 def test_step_before_reset():
     env = gym.make(FLEX, disable_env_checker=True)
     with pytest.raises(gym.error.ResetNeeded, match="reset"):
         env.unwrapped.step(np.array([0.0], np.float32))
 
 
-@pytest.mark.parametrize("action, word", [
-    (np.array([np.nan], np.float32), "finite"),
-    (np.array([np.inf], np.float32), "finite"),
-    (np.zeros(3, np.float32), "shape"),
-])
+@pytest.mark.parametrize(
+    "action, word",
+    [
+        (np.array([np.nan], np.float32), "finite"),
+        (np.array([np.inf], np.float32), "finite"),
+        (np.zeros(3, np.float32), "shape"),
+    ],
+)
 def test_bad_actions(action, word):
     env = gym.make(FLEX)
     env.reset(seed=0)
@@ -251,29 +259,35 @@ def test_bad_actions(action, word):
         env.unwrapped.step(action)
 
 
-@pytest.mark.parametrize("options, word", [
-    ({"params": {"nonsense": 1.0}}, "unknown parameter"),
-    ({"params": {"task.T0": -1.0}}, "> 0"),
-    ({"params": {"task.T0": 10.0}}, "T0 must be"),
-    ({"params": {"hub.k_v": float("nan")}}, "finite"),
-    ({"seedling": 1}, "unknown key"),
-])
+@pytest.mark.parametrize(
+    "options, word",
+    [
+        ({"params": {"nonsense": 1.0}}, "unknown parameter"),
+        ({"params": {"task.T0": -1.0}}, "> 0"),
+        ({"params": {"task.T0": 10.0}}, "T0 must be"),
+        ({"params": {"hub.k_v": float("nan")}}, "finite"),
+        ({"seedling": 1}, "unknown key"),
+    ],
+)
 def test_bad_reset_options(options, word):
     env = gym.make(FLEX)
     with pytest.raises(ValueError, match=word):
         env.reset(seed=0, options=options)
 
 
-@pytest.mark.parametrize("config, word", [
-    ({"control": {"dt": -0.01}}, "control.dt"),
-    ({"control": {"dt": 0.02, "record_dt": 0.015}}, "record_dt"),
-    ({"randomize": {"beam.elements": {"law": "gamma", "delta": 0.1}}}, "beam.elements"),
-    ({"randomize": {"hub.k_v": {"law": "gamma", "delta": 0.9}}}, "delta"),
-    ({"reward": {"vibration": -1}}, "reward.vibration"),
-    ({"limits": {"max_deflection": 0.001}}, "max_deflection"),
-    ({"observation": "pixels"}, "observation"),
-    ({"bogus": 1}, "unknown key"),
-])
+@pytest.mark.parametrize(
+    "config, word",
+    [
+        ({"control": {"dt": -0.01}}, "control.dt"),
+        ({"control": {"dt": 0.02, "record_dt": 0.015}}, "record_dt"),
+        ({"randomize": {"beam.elements": {"law": "gamma", "delta": 0.1}}}, "beam.elements"),
+        ({"randomize": {"hub.k_v": {"law": "gamma", "delta": 0.9}}}, "delta"),
+        ({"reward": {"vibration": -1}}, "reward.vibration"),
+        ({"limits": {"max_deflection": 0.001}}, "max_deflection"),
+        ({"observation": "pixels"}, "observation"),
+        ({"bogus": 1}, "unknown key"),
+    ],
+)
 def test_bad_env_config(config, word):
     with pytest.raises(ConfigError, match=word):
         gym.make(FLEX, config=config)
@@ -309,8 +323,9 @@ def test_flexible_arm_solve_tolerance_is_small_against_its_step_error():
 
     def tips(dt, rtol):
         p = base.plant
-        cfg = dataclasses.replace(base, plant=dataclasses.replace(p, integrator=dataclasses.replace(
-            p.integrator, dt=dt, rtol=rtol)))
+        cfg = dataclasses.replace(
+            base, plant=dataclasses.replace(p, integrator=dataclasses.replace(p.integrator, dt=dt, rtol=rtol))
+        )
         envs = RotbeamVectorEnv(8, config=cfg)
         envs.reset(seed=40)
         out = []

@@ -1,4 +1,5 @@
 """Policy evaluation (rotbeam_env.evaluate, `rotbeam evaluate`): reproducible, batch-independent, honest intervals."""
+
 from __future__ import annotations
 
 import json
@@ -51,7 +52,9 @@ def test_same_seed_same_metrics_and_other_seed_differs(short, pd4):
     assert not np.array_equal(other.params["task.psi0"], pd4.params["task.psi0"])
     # episode i has seed seed + i: seed 12's episode 0 is seed 11's episode 1
     assert other.params["task.psi0"][0] == pd4.params["task.psi0"][1]
-    np.testing.assert_allclose(other.metrics["peak_tip_deflection"][:3], pd4.metrics["peak_tip_deflection"][1:], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        other.metrics["peak_tip_deflection"][:3], pd4.metrics["peak_tip_deflection"][1:], rtol=0, atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("batch", [1, 3])
@@ -70,7 +73,9 @@ def test_result_shapes_and_recorded_parameters(short, pd4):
     assert pd4.tip_v.shape == (S + 1, 4) and pd4.t.shape == (S + 1,)
     assert pd4.t[-1] == pytest.approx(S * short.control.dt)
     assert np.all(pd4.tip_v[0] == 0.0) and np.all(np.isfinite(pd4.tip_v))
-    assert {"task.psi0", "task.T0", "hub.k_v", "hub.k_theta", "beam.clamp_angle", "section.material.E1"} <= set(pd4.params)
+    assert {"task.psi0", "task.T0", "hub.k_v", "hub.k_theta", "beam.clamp_angle", "section.material.E1"} <= set(
+        pd4.params
+    )
     np.testing.assert_array_equal(pd4.T0, pd4.params["task.T0"])
     assert not pd4.diverged.any() and np.all(pd4.steps == S)
     # the PD law moves the beam: the tip deflects and the peak is the max of the recorded history up to T0
@@ -177,21 +182,27 @@ def test_rule_policy_by_name(short):
 
 
 def test_cli_help():
-    top = subprocess.run([sys.executable, "-m", "rotbeam_env.cli", "--help"], capture_output=True, text=True, timeout=120)
+    top = subprocess.run(
+        [sys.executable, "-m", "rotbeam_env.cli", "--help"], capture_output=True, text=True, timeout=120
+    )
     assert top.returncode == 0 and "evaluate" in top.stdout  # the subcommand's help string formats (no bare %)
-    res = subprocess.run([sys.executable, "-m", "rotbeam_env.cli", "evaluate", "--help"], capture_output=True, text=True,
-                         timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", "rotbeam_env.cli", "evaluate", "--help"], capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0 and "usage: rotbeam evaluate" in res.stdout
     for opt in ("--env", "--policy", "--episodes", "--seed", "--out", "--batch", "--json"):
         assert opt in res.stdout
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--env", "rotbeam_env/Nope-v0", "--policy", "eq39"], "registered ids: rotbeam_env/Eq38-v0"),
-    (["--env", ENV, "--policy", "eq39", "--episodes", "0"], "--episodes = 0 is not admissible"),
-    (["--env", ENV, "--policy", "nosuchpolicy"], "nosuchpolicy"),
-    (["--env", ENV, "--policy", "no/such/model.zip"], "no/such/model.zip' does not exist"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--env", "rotbeam_env/Nope-v0", "--policy", "eq39"], "registered ids: rotbeam_env/Eq38-v0"),
+        (["--env", ENV, "--policy", "eq39", "--episodes", "0"], "--episodes = 0 is not admissible"),
+        (["--env", ENV, "--policy", "nosuchpolicy"], "nosuchpolicy"),
+        (["--env", ENV, "--policy", "no/such/model.zip"], "no/such/model.zip' does not exist"),
+    ],
+)
 def test_cli_bad_input_exits_2(capsys, args, message):
     argv = ["evaluate", "--episodes", "2", "--seed", "0"] + args
     assert main(argv) == 2
@@ -201,8 +212,20 @@ def test_cli_bad_input_exits_2(capsys, args, message):
 
 
 def test_cli_json(capsys):
-    assert main(["evaluate", "--env", ENV, "--policy", "eq39" if _has_policies() else "missing", "--episodes", "1",
-                 "--seed", "0", "--json"]) == (0 if _has_policies() else 2)
+    assert main(
+        [
+            "evaluate",
+            "--env",
+            ENV,
+            "--policy",
+            "eq39" if _has_policies() else "missing",
+            "--episodes",
+            "1",
+            "--seed",
+            "0",
+            "--json",
+        ]
+    ) == (0 if _has_policies() else 2)
     if _has_policies():
         data = json.loads(capsys.readouterr().out)
         assert data["counts"]["episodes"] == 1 and set(METRICS) <= set(data)

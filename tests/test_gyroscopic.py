@@ -6,6 +6,7 @@ pairs). Every expected value below is computed here from the model's matrices (a
 solve, modal perturbation theory, a theorem on gyroscopic systems), never copied from the program's output.
 The sign of G_eff cannot be tested through frequencies: the spectra of G and -G are the same (complex conjugate).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -165,8 +165,12 @@ def test_integrals_of_rates(case):
         for t in np.linspace(0.0, horizon(law), 7)[1:]:
             edges = np.concatenate([kinks[kinks < t], [t]])
             pieces = list(zip(edges[:-1], edges[1:]))
-            ddot = sum(quad(lambda s, one=one: one.evaluate(s)[2][0], a, b, epsabs=1e-12, epsrel=1e-11)[0] for a, b in pieces)
-            dot = sum(quad(lambda s, one=one: one.evaluate(s)[1][0], a, b, epsabs=1e-12, epsrel=1e-11)[0] for a, b in pieces)
+            ddot = sum(
+                quad(lambda s, one=one: one.evaluate(s)[2][0], a, b, epsabs=1e-12, epsrel=1e-11)[0] for a, b in pieces
+            )
+            dot = sum(
+                quad(lambda s, one=one: one.evaluate(s)[1][0], a, b, epsabs=1e-12, epsrel=1e-11)[0] for a, b in pieces
+            )
             psi, psi_dot, _ = one.evaluate(t)
             start = one.evaluate(0.0, side="right")[1][0]  # 0, except for the constant-speed start-up shock
             assert start + ddot == pytest.approx(psi_dot[0], rel=1e-9, abs=1e-10), (case, i, t)
@@ -221,9 +225,14 @@ def test_spinup_and_constant_keep_turning():
 
 
 def test_breakpoints_shapes():
-    expect = {"eq38": lambda p: [[2.0, 4.0]] * 3, "eq39": lambda p: p["T0"][:, None],
-              "eq39_periodic2T": lambda p: 2 * p["T0"][:, None], "cycloidal": lambda p: p["T0"][:, None],
-              "spinup": lambda p: p["t_s"][:, None], "constant": lambda p: np.empty((3, 0))}
+    expect = {
+        "eq38": lambda p: [[2.0, 4.0]] * 3,
+        "eq39": lambda p: p["T0"][:, None],
+        "eq39_periodic2T": lambda p: 2 * p["T0"][:, None],
+        "cycloidal": lambda p: p["T0"][:, None],
+        "spinup": lambda p: p["t_s"][:, None],
+        "constant": lambda p: np.empty((3, 0)),
+    }
     for case, f in expect.items():
         law = build(case)
         bp = law.breakpoints()
@@ -269,7 +278,11 @@ def test_law_from_spec_broadcasts():
 @pytest.mark.parametrize(
     ("name", "params", "message"),
     [
-        ("eq99", {}, "unknown rotation law 'eq99': known laws are \\['constant', 'cycloidal', 'eq38', 'eq39', 'hold', 'spinup'\\]"),
+        (
+            "eq99",
+            {},
+            "unknown rotation law 'eq99': known laws are \\['constant', 'cycloidal', 'eq38', 'eq39', 'hold', 'spinup'\\]",
+        ),
         ("eq39", {"psi0": 1.0, "T0": -1.0}, "law eq39: T0 = -1.0 is not admissible: must be a finite number > 0"),
         ("eq39", {"psi0": 1.0}, "law eq39: missing parameter 'T0'"),
         ("eq39", {"psi0": 1.0, "T0": 1.0, "T": 2.0}, "law eq39: unknown parameter 'T'"),
@@ -280,7 +293,11 @@ def test_law_from_spec_broadcasts():
         ("eq38", {"A": [[1.0]]}, "law eq38: A must be a scalar or a 1-D array"),
         ("eq38", {"A": []}, "at least one sample"),
         ("cycloidal", {"psi0": [1.0, 2.0], "T0": [1.0, 2.0, 3.0]}, "parameter shapes do not broadcast"),
-        ("spinup", {"omega_s": 6.0, "t_s": np.inf}, "law spinup: t_s = inf is not admissible: must be a finite number > 0"),
+        (
+            "spinup",
+            {"omega_s": 6.0, "t_s": np.inf},
+            "law spinup: t_s = inf is not admissible: must be a finite number > 0",
+        ),
         ("constant", {"omega": -np.inf}, "law constant: omega = -inf is not admissible: must be a finite number"),
     ],
 )
@@ -326,8 +343,13 @@ def test_chained_hold_intervals_reproduce_eq38_in_the_integrator():
     h = step_size(cfg, 1e-3)
     ref = Stepper(model=model, system=sysm, law=make_law("eq38", A=5.0), h=h, probes=probes(model))
     out_ref = ref.advance(5.0, np.arange(1, 5001) * 1e-3)
-    st = Stepper(model=model, system=sysm, law=make_law("hold", psi0=0.0, omega0=0.0, accel=5.0, t0=0.0), h=h,
-                 probes=probes(model))
+    st = Stepper(
+        model=model,
+        system=sysm,
+        law=make_law("hold", psi0=0.0, omega0=0.0, accel=5.0, t0=0.0),
+        h=h,
+        probes=probes(model),
+    )
     parts = [st.advance(2.0, np.arange(1, 2001) * 1e-3)]
     st.set_law(make_law("hold", psi0=10.0, omega0=10.0, accel=-5.0, t0=2.0), continuous=True)
     parts.append(st.advance(4.0, np.arange(2001, 4001) * 1e-3))
@@ -338,12 +360,17 @@ def test_chained_hold_intervals_reproduce_eq38_in_the_integrator():
     assert np.abs(v - v_ref).max() <= 1e-9 * np.abs(v_ref).max()
 
 
-@pytest.mark.parametrize("name, params", [
-    ("eq38", {"A": [5.0, 2.0]}), ("eq39", {"psi0": [0.6, 0.3], "T0": [0.2, 0.15]}),
-    ("cycloidal", {"psi0": [0.6, 0.3], "T0": [0.2, 0.15]}), ("spinup", {"omega_s": [6.0, 1.0], "t_s": [15.0, 2.0]}),
-    ("constant", {"omega": [3.0, -1.0]}),
-    ("hold", {"psi0": [0.1, 0.0], "omega0": [2.0, -1.0], "accel": [0.5, 3.0], "t0": [0.0, 0.1]}),
-])
+@pytest.mark.parametrize(
+    "name, params",
+    [
+        ("eq38", {"A": [5.0, 2.0]}),
+        ("eq39", {"psi0": [0.6, 0.3], "T0": [0.2, 0.15]}),
+        ("cycloidal", {"psi0": [0.6, 0.3], "T0": [0.2, 0.15]}),
+        ("spinup", {"omega_s": [6.0, 1.0], "t_s": [15.0, 2.0]}),
+        ("constant", {"omega": [3.0, -1.0]}),
+        ("hold", {"psi0": [0.1, 0.0], "omega0": [2.0, -1.0], "accel": [0.5, 3.0], "t0": [0.0, 0.1]}),
+    ],
+)
 def test_rates_equal_evaluate(name, params):
     """The integrator's hot-path rates (psi', psi'') at one time equal evaluate's, on both sides."""
     law = make_law(name, **params)

@@ -1,4 +1,5 @@
 """LQR baseline (agents.lqr): reduced model, regulator, filter, and closed loop on SlewFlexible-v0."""
+
 from __future__ import annotations
 
 import gymnasium as gym
@@ -60,8 +61,13 @@ def test_zoh_matches_direct_integration(cfg):
     assert rm.omega[0] == pytest.approx(1.875104**2 * np.sqrt(EI / (rhoA * L**4)), rel=5e-3)
     # the continuous model's poles: the hub's double integrator and each mode's -c/2 +- i sqrt(omega^2 - c^2/4)
     poles = np.sort_complex(np.linalg.eigvals(rm.F))
-    expected = np.concatenate([[0.0, 0.0], -rm.c / 2 + 1j * np.sqrt(rm.omega**2 - rm.c**2 / 4),
-                               -rm.c / 2 - 1j * np.sqrt(rm.omega**2 - rm.c**2 / 4)])
+    expected = np.concatenate(
+        [
+            [0.0, 0.0],
+            -rm.c / 2 + 1j * np.sqrt(rm.omega**2 - rm.c**2 / 4),
+            -rm.c / 2 - 1j * np.sqrt(rm.omega**2 - rm.c**2 / 4),
+        ]
+    )
     np.testing.assert_allclose(poles, np.sort_complex(expected), atol=1e-6 * rm.omega.max())
 
 

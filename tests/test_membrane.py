@@ -1,4 +1,5 @@
 """The element-averaged membrane strain (membrane.py, model.membrane = "average")."""
+
 from __future__ import annotations
 
 import warnings
@@ -14,8 +15,15 @@ from rotbeam_env.laws import make_law
 from test_model import dof_scales, random_state
 
 #: The slender arm of SlewFlexible-v0 as a plant config (paper.yaml with its overrides)
-ARM = ["beam.length=3.5", "beam.hub_radius=0.35", "section.width=0.01", "section.height=0.03", "section.wall=0.001",
-       "section.layup=[0, 0]", "integrator.dt=0.02"]
+ARM = [
+    "beam.length=3.5",
+    "beam.hub_radius=0.35",
+    "section.width=0.01",
+    "section.height=0.03",
+    "section.wall=0.001",
+    "section.layup=[0, 0]",
+    "integrator.dt=0.02",
+]
 
 
 @pytest.mark.parametrize("sec", [PAPER, EB], ids=["timoshenko", "euler-bernoulli"])

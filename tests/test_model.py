@@ -294,8 +294,9 @@ def test_load_vectors_with_hub_radius_and_clamping_angle(sec):
         ca, sa = math.cos(al), math.sin(al)
         # axial components, node by node (u(0) removed): line loads m (x + R0 ca) and m R0 sa
         np.testing.assert_allclose(fA[b, kind == U], axial_nodal_loads(m * R0 * ca, m, n, L)[1:], rtol=1e-12)
-        np.testing.assert_allclose(fT[b, kind == U], axial_nodal_loads(m * R0 * sa, 0.0, n, L)[1:], rtol=1e-12,
-                                   atol=1e-18)
+        np.testing.assert_allclose(
+            fT[b, kind == U], axial_nodal_loads(m * R0 * sa, 0.0, n, L)[1:], rtol=1e-12, atol=1e-18
+        )
         # lateral resultants: int m r_y dx = -m R0 sa L, int m r_x dx = m (L^2/2 + R0 ca L)
         assert fA[b, isv].sum() == pytest.approx(-m * R0 * sa * L, rel=1e-12, abs=1e-18)
         assert fT[b, isv].sum() == pytest.approx(m * (L**2 / 2 + R0 * ca * L), rel=1e-12)

@@ -27,12 +27,14 @@ def kv_mean(config):
 
 @pytest.fixture(scope="module")
 def prob(kv_mean):
-    return ProbabilityModel.from_spec({
-        "V1": {"mean": kv_mean, "delta": 0.1},
-        "V2": {"mean": kv_mean, "delta": 0.1},
-        "V3": {"mean": 0.1, "delta": 0.2},
-        "V4": {"mean": 2.0, "delta": 0.3},
-    })
+    return ProbabilityModel.from_spec(
+        {
+            "V1": {"mean": kv_mean, "delta": 0.1},
+            "V2": {"mean": kv_mean, "delta": 0.1},
+            "V3": {"mean": 0.1, "delta": 0.2},
+            "V4": {"mean": 2.0, "delta": 0.3},
+        }
+    )
 
 
 def run(config, prob, **kw):
@@ -129,18 +131,28 @@ def test_eq39_maps_T0_and_psi0(config):
     prob = ProbabilityModel.from_spec({"V5": {"mean": 0.2, "delta": 0.2}, "V6": {"mean": 0.5, "delta": 0.2}})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ValidityWarning)
-        r = run_monte_carlo(config, "eq39", {"variant": "printed"}, prob, n_samples=4, seed=1,
-                            t_end=T_END, dt_out=DT_OUT, chunk_size=3)
+        r = run_monte_carlo(
+            config, "eq39", {"variant": "printed"}, prob, n_samples=4, seed=1, t_end=T_END, dt_out=DT_OUT, chunk_size=3
+        )
         T0, psi0 = r.params[:, 0], r.params[:, 1]
         sim = simulate(config, make_law("eq39", psi0=psi0, T0=T0), T_END, DT_OUT)
     assert np.allclose(sim.tip_v.T, r.tip_v, rtol=1e-10, atol=1e-16)
     # law parameters not in the model come from law_fixed
-    r2 = run_monte_carlo(config, "eq39", {"T0": 0.2}, ProbabilityModel.from_spec({"V6": {"mean": 0.5, "delta": 0.2}}),
-                         n_samples=3, seed=1, t_end=0.1, dt_out=DT_OUT)
+    r2 = run_monte_carlo(
+        config,
+        "eq39",
+        {"T0": 0.2},
+        ProbabilityModel.from_spec({"V6": {"mean": 0.5, "delta": 0.2}}),
+        n_samples=3,
+        seed=1,
+        t_end=0.1,
+        dt_out=DT_OUT,
+    )
     assert r2.params.shape == (3, 1)
 
 
 # -- checkpointing -----------------------------------------------------------------------------------
+
 
 def test_checkpoint_files_and_manifest(config, prob, ref, tmp_path):
     r = run(config, prob, out_dir=tmp_path)
@@ -182,11 +194,14 @@ def test_resume_after_keyboard_interrupt(config, prob, ref, tmp_path):
     assert_same(ref, r)
 
 
-@pytest.mark.parametrize("change, word", [
-    (dict(seed=8), "seed"),
-    (dict(chunk_size=4), "chunk_size"),
-    (dict(t_end=0.2), "t_end"),
-])
+@pytest.mark.parametrize(
+    "change, word",
+    [
+        (dict(seed=8), "seed"),
+        (dict(chunk_size=4), "chunk_size"),
+        (dict(t_end=0.2), "t_end"),
+    ],
+)
 def test_mismatched_manifest_raises(config, prob, tmp_path, change, word):
     run(config, prob, out_dir=tmp_path, n_samples=4, chunk_size=2, t_end=0.1)
     args = dict(n_samples=4, chunk_size=2, t_end=0.1) | change
@@ -222,6 +237,7 @@ def test_corrupted_chunk_raises_naming_file(config, prob, tmp_path, damage):
 
 # -- failures and bad input --------------------------------------------------------------------------
 
+
 def test_failed_samples_counted(config):
     """A on [1.3e4, 1.9e5] rad/s^2 straddles where the 6-element paper beam's integration fails (~1.5e5)."""
     prob = ProbabilityModel.from_spec({"V4": {"mean": 1.0e5, "delta": 0.5}})
@@ -237,14 +253,17 @@ def test_failed_samples_counted(config):
     assert r.convergence().shape == (N - r.n_failed,)
 
 
-@pytest.mark.parametrize("kw, word", [
-    (dict(n_samples=1), "n_samples"),
-    (dict(n_samples=2.5), "n_samples"),
-    (dict(chunk_size=0), "chunk_size"),
-    (dict(t_end=float("inf")), "t_end"),
-    (dict(t_end=float("nan")), "t_end"),
-    (dict(dt_out=-0.01), "dt_out"),
-])
+@pytest.mark.parametrize(
+    "kw, word",
+    [
+        (dict(n_samples=1), "n_samples"),
+        (dict(n_samples=2.5), "n_samples"),
+        (dict(chunk_size=0), "chunk_size"),
+        (dict(t_end=float("inf")), "t_end"),
+        (dict(t_end=float("nan")), "t_end"),
+        (dict(dt_out=-0.01), "dt_out"),
+    ],
+)
 def test_bad_input(config, prob, kw, word):
     with pytest.raises(ValueError, match=word):
         run(config, prob, **kw)
@@ -259,12 +278,15 @@ def test_dask_cluster_gives_identical_results(tmp_path):
     """Chunks run on a local dask.distributed cluster of two worker processes equal a local run bit for bit."""
     distributed = pytest.importorskip("dask.distributed")
     config = load_config(overrides=["beam.elements=6"])
-    prob = ProbabilityModel(random=(RandomVariable(name="V3", mean=0.1, delta=0.05),
-                                    RandomVariable(name="V4", mean=5.0, delta=0.05)))
+    prob = ProbabilityModel(
+        random=(RandomVariable(name="V3", mean=0.1, delta=0.05), RandomVariable(name="V4", mean=5.0, delta=0.05))
+    )
     kw = dict(n_samples=8, seed=11, t_end=0.2, dt_out=0.01, chunk_size=3)
     local = run_monte_carlo(config, "eq38", {}, prob, **kw)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        remote = run_monte_carlo(config, "eq38", {}, prob, scheduler=cluster.scheduler_address, out_dir=tmp_path / "d", **kw)
+        remote = run_monte_carlo(
+            config, "eq38", {}, prob, scheduler=cluster.scheduler_address, out_dir=tmp_path / "d", **kw
+        )
     assert remote.chunks_simulated == 3
     assert np.array_equal(local.tip_v, remote.tip_v) and np.array_equal(local.params, remote.params)
     assert np.array_equal(local.q_norm2_integral, remote.q_norm2_integral)

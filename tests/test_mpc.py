@@ -1,4 +1,5 @@
 """Linear MPC (agents.mpc): the pre-stabilised QP against the LQR, constraints and target in closed loop, warm start, oracle."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -43,7 +44,7 @@ def test_prestabilised_hessian_is_diagonal_and_the_unconstrained_optimum_is_the_
     assert qp.h == pytest.approx(h, rel=1e-10)
     P = qp.P.toarray()
     assert np.abs(P - 2.0 * np.eye(qp.N)).max() < 1e-9
-    assert np.abs(qp.Gq[:, :rm.nz]).max() < 1e-9 * np.abs(qp.Gq).max()  # no cross term in x0
+    assert np.abs(qp.Gq[:, : rm.nz]).max() < 1e-9 * np.abs(qp.Gq).max()  # no cross term in x0
     # so, with no active bound and a reference that is a model trajectory (w = 0), u = -K (z - r)
     rng = np.random.default_rng(3)
     r = np.zeros((qp.N + 1, rm.nz))
@@ -57,13 +58,15 @@ def test_prestabilised_hessian_is_diagonal_and_the_unconstrained_optimum_is_the_
 
 def test_strain_row_is_the_environments(cfg):
     """The constraint's strain prediction from rest under a held u equals the plant's root strain signal."""
-    env = RotbeamVectorEnv(num_envs=1, config=load_env_config("slew_flexible", {"disturbance": {"noise": {}, "impulse_probability": 0.0}}))
+    env = RotbeamVectorEnv(
+        num_envs=1, config=load_env_config("slew_flexible", {"disturbance": {"noise": {}, "impulse_probability": 0.0}})
+    )
     env.reset(seed=0, options={"params": {}})  # the means: the nominal plant
     pol = MPCPolicy(cfg)
     rm, D = pol.lqr.model, pol._models[0]["D"]
     z = np.zeros(rm.nz)
     e = np.zeros(rm.nz)
-    e[2:2 + rm.k] = rm.strain
+    e[2 : 2 + rm.k] = rm.strain
     err, peak = 0.0, 0.0
     for k in range(15):  # a small pulse: the linear regime
         u = 1e-2 if k < 5 else (-1e-2 if k < 10 else 0.0)
@@ -151,8 +154,13 @@ def test_oracle_models_follow_each_episodes_plant(cfg):
 
 
 def test_bad_arguments_are_refused(cfg, monkeypatch):
-    for kw, word in (({"strain_limit": -1.0}, "strain_limit"), ({"horizon": 0}, "horizon"), ({"tracking": "x"}, "tracking"),
-                     ({"backoff": -1.0}, "backoff"), ({"strain_limit": 1e-7}, "back-off")):
+    for kw, word in (
+        ({"strain_limit": -1.0}, "strain_limit"),
+        ({"horizon": 0}, "horizon"),
+        ({"tracking": "x"}, "tracking"),
+        ({"backoff": -1.0}, "backoff"),
+        ({"strain_limit": 1e-7}, "back-off"),
+    ):
         with pytest.raises(ValueError, match=word):
             MPCPolicy(cfg, **kw)._rows(1)
     monkeypatch.setitem(sys.modules, "osqp", None)  # osqp missing: the error names the extra

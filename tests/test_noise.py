@@ -1,4 +1,5 @@
 """Sensor noise in blocks (noise.NoiseBlocks) gives exactly the numbers of one draw per observation."""
+
 from __future__ import annotations
 
 import numpy as np

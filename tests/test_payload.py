@@ -4,6 +4,7 @@ Every expected value is a closed form, a quadrature of an analytic mode shape, a
 solution (scipy); none is copied from the program's output. Runs, configs and environments with a
 payload: test_payload_runs.py.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,8 +37,7 @@ def characteristic(lam: float, mu: float, j: float) -> float:
     frequencies omega = lam^2 sqrt(EI / (rhoA L^4)). mu = j = 0: 1 + cos cosh = 0.
     """
     c, s, ch, sh = math.cos(lam), math.sin(lam), math.cosh(lam), math.sinh(lam)
-    return (1 + c * ch + mu * lam * (c * sh - s * ch) - j * lam**3 * (ch * s + sh * c)
-            + mu * j * lam**4 * (1 - c * ch))
+    return 1 + c * ch + mu * lam * (c * sh - s * ch) - j * lam**3 * (ch * s + sh * c) + mu * j * lam**4 * (1 - c * ch)
 
 
 def roots(mu: float, j: float, count: int, top: float = 15.0) -> np.ndarray:
@@ -53,16 +53,26 @@ def mode_shape(lam: float, mu: float, j: float):
     """Derivatives d^k/dxi^k of the mode of root lam, as a function (k, xi) -> value (any normalisation)."""
     c, s, ch, sh = math.cos(lam), math.sin(lam), math.cosh(lam), math.sinh(lam)
     l2, l3, l4 = lam**2, lam**3, lam**4
-    rows = np.array([  # w(0), w'(0), (w'' - l4 j w')(1), (w''' + l4 mu w)(1) for A, B, C, D
-        [1.0, 0.0, 1.0, 0.0],
-        [0.0, lam, 0.0, lam],
-        [-l2 * c + l4 * j * lam * s, -l2 * s - l4 * j * lam * c,
-         l2 * ch - l4 * j * lam * sh, l2 * sh - l4 * j * lam * ch],
-        [l3 * s + l4 * mu * c, -l3 * c + l4 * mu * s, l3 * sh + l4 * mu * ch, l3 * ch + l4 * mu * sh],
-    ])
+    rows = np.array(
+        [  # w(0), w'(0), (w'' - l4 j w')(1), (w''' + l4 mu w)(1) for A, B, C, D
+            [1.0, 0.0, 1.0, 0.0],
+            [0.0, lam, 0.0, lam],
+            [
+                -l2 * c + l4 * j * lam * s,
+                -l2 * s - l4 * j * lam * c,
+                l2 * ch - l4 * j * lam * sh,
+                l2 * sh - l4 * j * lam * ch,
+            ],
+            [l3 * s + l4 * mu * c, -l3 * c + l4 * mu * s, l3 * sh + l4 * mu * ch, l3 * ch + l4 * mu * sh],
+        ]
+    )
     A, B, C, D = np.linalg.svd(rows)[2][-1]  # the null vector
-    trig = [(math.cos, math.sin), (lambda t: -math.sin(t), math.cos), (lambda t: -math.cos(t), lambda t: -math.sin(t)),
-            (math.sin, lambda t: -math.cos(t))]
+    trig = [
+        (math.cos, math.sin),
+        (lambda t: -math.sin(t), math.cos),
+        (lambda t: -math.cos(t), lambda t: -math.sin(t)),
+        (math.sin, lambda t: -math.cos(t)),
+    ]
     hyp = [(math.cosh, math.sinh), (math.sinh, math.cosh)]
 
     def d(k: int, xi: float) -> float:
@@ -85,8 +95,12 @@ def test_cantilever_with_tip_body_converges_to_its_frequency_equation(mu, j):
     L = 1.3
     m_p, J_p = mu * EB.rhoA * L, j * EB.rhoA * L**3
     exact = roots(mu, j, 3) ** 2 * math.sqrt(EB.EI / (EB.rhoA * L**4))
-    err = np.array([bending_frequencies(cantilever(EB, n, L=L, payload_mass=m_p, payload_inertia=J_p), 3) / exact - 1
-                    for n in (4, 8, 16)])
+    err = np.array(
+        [
+            bending_frequencies(cantilever(EB, n, L=L, payload_mass=m_p, payload_inertia=J_p), 3) / exact - 1
+            for n in (4, 8, 16)
+        ]
+    )
     assert np.all(err > 0)  # the consistent-mass Rayleigh-Ritz bound
     assert np.all(err[2] < np.array([1e-7, 5e-6, 5e-5]))
     order = np.log2(err[1] / err[2])
@@ -150,8 +164,9 @@ def test_static_response_to_the_load_vectors_is_beam_theory():
     moment: v(L) = int w(s) s^2 (3L - s)/(6EI) ds + P L^3/(3EI) + M0 L^2/(2EI),
     theta(L) = int w(s) s^2/(2EI) ds + P L^2/(2EI) + M0 L/EI, u(L) = int_0^L int_x^L p ds dx / EA + P_u L / EA."""
     L, R0, alpha, m_p, J_p = 1.3, 0.2, 0.3, 0.7, 0.04
-    model = build_model(sections=EB, length=L, hub_radius=R0, n_elem=5, rigid_hub=True, payload_mass=m_p,
-                        payload_inertia=J_p)
+    model = build_model(
+        sections=EB, length=L, hub_radius=R0, n_elem=5, rigid_hub=True, payload_mass=m_p, payload_inertia=J_p
+    )
     K = stiffness(model, 0.0, 0.0)[0]
     C, S = R0 * math.cos(alpha), R0 * math.sin(alpha)
     EI, EA, mA = EB.EI, EB.EA, EB.rhoA
@@ -223,8 +238,7 @@ def test_spinning_bar_with_tip_mass_converges_to_the_axial_steady_state(strain):
         assert R0 * math.cos(k * L) + B * math.sin(k * L) - L - R0 == pytest.approx(want, rel=1e-8)
     err = []
     for n in (4, 8, 16):
-        model = cantilever(SOFT, n, L=L, R0=R0, nonlinear=strain is not None, strain=strain or "full",
-                           payload_mass=m_p)
+        model = cantilever(SOFT, n, L=L, R0=R0, nonlinear=strain is not None, strain=strain or "full", payload_mass=m_p)
         q = steady_state(model, Om, 0.0, 0.0, 0.0)[0]
         assert np.abs(q[model.tip_v]) == 0.0
         err.append(abs(q[model.tip_u] / want - 1))
@@ -271,8 +285,9 @@ def test_rotating_first_frequency_stiffens_as_the_southwell_slope(mu, j, strain)
     w0 = roots(mu, j, 1)[0] ** 2 * math.sqrt(TAUT.EI / (TAUT.rhoA * L**4))
     err = []
     for n in (5, 10, 20):
-        model = cantilever(TAUT, n, L=L, R0=R0, strain=strain, payload_mass=mu * TAUT.rhoA * L,
-                           payload_inertia=j * TAUT.rhoA * L**3)
+        model = cantilever(
+            TAUT, n, L=L, R0=R0, strain=strain, payload_mass=mu * TAUT.rhoA * L, payload_inertia=j * TAUT.rhoA * L**3
+        )
         f0 = 2 * math.pi * rotating_frequencies(model, 0.0, 0.0, 0.0, 0.0, count=1).frequencies_hz[0, 0]
         slope = []
         for Om in (0.1 * w0, 0.05 * w0):

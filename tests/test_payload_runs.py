@@ -4,6 +4,7 @@ Every expectation is another path through the program (numpy against compiled, a
 runs, the modal stepper against scipy Radau, a vector environment against single ones) or a check of
 validation; the physics of the body is tested in test_payload.py.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -47,18 +48,29 @@ def test_per_sample_payloads_equal_a_loop_of_single_models():
         build_model(sections=secs[:2], length=1.0, hub_radius=0.2, n_elem=4, payload_mass=m)
 
 
-@pytest.mark.parametrize("kw, word", [({"payload_mass": -0.1}, "payload.mass = -0.1"),
-                                      ({"payload_inertia": math.nan}, "payload.inertia = nan"),
-                                      ({"payload_mass": np.array([0.1, -2.0])}, "sample 1"),
-                                      ({"payload_mass": [0.1, 0.2], "payload_inertia": [1.0, 2.0, 3.0]}, "agree"),
-                                      ({"payload_mass": "heavy"}, "payload.mass")])
+@pytest.mark.parametrize(
+    "kw, word",
+    [
+        ({"payload_mass": -0.1}, "payload.mass = -0.1"),
+        ({"payload_inertia": math.nan}, "payload.inertia = nan"),
+        ({"payload_mass": np.array([0.1, -2.0])}, "sample 1"),
+        ({"payload_mass": [0.1, 0.2], "payload_inertia": [1.0, 2.0, 3.0]}, "agree"),
+        ({"payload_mass": "heavy"}, "payload.mass"),
+    ],
+)
 def test_bad_payloads_are_refused_by_name(kw, word):
     with pytest.raises(ValueError, match=word.replace(".", r"\.")):
         build_model(sections=PAPER, length=1.0, hub_radius=0.2, n_elem=3, **kw)
 
 
-@pytest.mark.parametrize("item, word", [("payload.mass=-1", "payload.mass = -1"),
-                                        ("payload.inertia=inf", "payload.inertia"), ("payload.size=1", "payload.size")])
+@pytest.mark.parametrize(
+    "item, word",
+    [
+        ("payload.mass=-1", "payload.mass = -1"),
+        ("payload.inertia=inf", "payload.inertia"),
+        ("payload.size=1", "payload.size"),
+    ],
+)
 def test_payload_config_is_validated(item, word):
     with pytest.raises(ConfigError, match=word.replace(".", r"\.")):
         load_config(overrides=[item])
@@ -93,8 +105,14 @@ def test_compiled_equals_numpy_with_a_payload(monkeypatch):
     law = make_law("eq39", psi0=0.6, T0=0.2)
     ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 0.3, 1e-3))
     assert rel_max(new.tip_v, ref.tip_v) < 1e-10 and rel_max(new.tip_u, ref.tip_u) < 1e-10
-    model = build_model(sections=PAPER, length=1.0, hub_radius=0.2, n_elem=6, payload_mass=np.array([0.0, 0.1, 0.25]),
-                        payload_inertia=np.array([0.0, 2e-4, 1e-3]))
+    model = build_model(
+        sections=PAPER,
+        length=1.0,
+        hub_radius=0.2,
+        n_elem=6,
+        payload_mass=np.array([0.0, 0.1, 0.25]),
+        payload_inertia=np.array([0.0, 2e-4, 1e-3]),
+    )
     law3 = make_law("eq39", psi0=np.full(3, 0.6), T0=np.full(3, 0.2))
     ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law3, 0.3, 1e-3, model=model))
     assert rel_max(new.tip_v, ref.tip_v) < 1e-10
@@ -118,8 +136,9 @@ def test_per_sample_payload_run_equals_single_runs(monkeypatch):
 
 
 def apply(config, mass, inertia):
-    return dataclasses.replace(config, payload=dataclasses.replace(config.payload, mass=float(mass),
-                                                                   inertia=float(inertia)))
+    return dataclasses.replace(
+        config, payload=dataclasses.replace(config.payload, mass=float(mass), inertia=float(inertia))
+    )
 
 
 def test_against_radau_with_a_payload():
@@ -140,8 +159,11 @@ def test_against_radau_with_a_payload():
 def _payload_env(delta=0.2):
     cfg = load_env_config("slew_flexible")
     plant = apply(cfg.plant, 0.05, 1e-4)
-    rnd = (*cfg.randomize, Dispersion(key="payload.mass", law="gamma", delta=delta),
-           Dispersion(key="payload.inertia", law="uniform", delta=0.1))
+    rnd = (
+        *cfg.randomize,
+        Dispersion(key="payload.mass", law="gamma", delta=delta),
+        Dispersion(key="payload.inertia", law="uniform", delta=0.1),
+    )
     return dataclasses.replace(cfg, plant=plant, randomize=rnd)
 
 
@@ -163,8 +185,9 @@ def test_env_randomises_the_payload_per_episode_and_resets_carry_it():
     def alone(p, i, **payload):  # sample i of draws p, built on its own (its payload replaced by `payload`)
         one = {k: np.atleast_1d(v[i]) for k, v in p.items()} | {k: np.atleast_1d(v) for k, v in payload.items()}
         model = plant._models(one)
-        system = modal_system(model, one["hub.k_v"], one["hub.k_theta"], one["beam.clamp_angle"],
-                              tuple(cfg.plant.damping.zeta))
+        system = modal_system(
+            model, one["hub.k_v"], one["hub.k_theta"], one["beam.clamp_angle"], tuple(cfg.plant.damping.zeta)
+        )
         return model, system
 
     new = randomize.draw(cfg, 1.0e9, 2, rng, plan)

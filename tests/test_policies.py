@@ -1,4 +1,5 @@
 """Rule and classical baseline policies (agents.policies) and input shapers (agents.shaping)."""
+
 from __future__ import annotations
 
 import warnings
@@ -22,7 +23,7 @@ OFF = {"disturbance": {"noise": {}, "impulse_probability": 0.0}}  # no sensor no
 def oscillator_state(omega: float, zeta: float, amplitudes, times) -> np.ndarray:
     """(omega0 x, x') at the last impulse of x'' + 2 zeta omega x' + omega^2 x = sum A_i delta(t - t_i),
     from rest, by the exact transition matrix (no shaper formula used); omega0 scales x to a velocity."""
-    F = np.array([[0.0, 1.0], [-omega**2, -2.0 * zeta * omega]])
+    F = np.array([[0.0, 1.0], [-(omega**2), -2.0 * zeta * omega]])
     s = np.zeros(2)
     t_prev = 0.0
     for A, t in zip(amplitudes, times):
@@ -105,8 +106,15 @@ def direct(env, law, info, t_end):
     cfg = env.unwrapped.config
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ValidityWarning)
-        return simulate(cfg.plant, law, t_end, dt_out=cfg.control.dt, k_v=info["hub.k_v"], k_theta=info["hub.k_theta"],
-                        alpha=info["beam.clamp_angle"])
+        return simulate(
+            cfg.plant,
+            law,
+            t_end,
+            dt_out=cfg.control.dt,
+            k_v=info["hub.k_v"],
+            k_theta=info["hub.k_theta"],
+            alpha=info["beam.clamp_angle"],
+        )
 
 
 def test_eq38_policy_reproduces_the_simulator():

@@ -34,8 +34,9 @@ def test_moments_match_theory(method):
     mean, var = _theory(model)
     # mean: 5 standard errors; variance: 5 standard errors using the 4th central moment of each law
     assert np.all(np.abs(x.mean(0) - mean) < 5 * np.sqrt(var / n))
-    m4 = np.array([3 * (1 + 2 * rv.delta**2) * rv.std**4 if rv.law == "gamma" else 1.8 * rv.std**4
-                   for rv in model.random])
+    m4 = np.array(
+        [3 * (1 + 2 * rv.delta**2) * rv.std**4 if rv.law == "gamma" else 1.8 * rv.std**4 for rv in model.random]
+    )
     assert np.all(np.abs(x.var(0, ddof=1) - var) < 5 * np.sqrt((m4 - var**2) / n))
 
 
@@ -124,8 +125,12 @@ def test_from_unit_matches_ppf():
 
 @pytest.mark.parametrize("method", ["mc", "lhs", "sobol"])
 def test_deterministic_variables_at_mean(method):
-    spec = {"V1": {"mean": 9.216e10, "delta": 0.05}, "V3": {"mean": 0.2}, "V5": {"mean": 15.0, "delta": 0.05},
-            "V6": {"mean": 1.5}}
+    spec = {
+        "V1": {"mean": 9.216e10, "delta": 0.05},
+        "V3": {"mean": 0.2},
+        "V5": {"mean": 15.0, "delta": 0.05},
+        "V6": {"mean": 1.5},
+    }
     model = ProbabilityModel.from_spec(spec)
     assert model.names == ("V1", "V3", "V5", "V6")
     assert np.array_equal(model.means(), [9.216e10, 0.2, 15.0, 1.5])

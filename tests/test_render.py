@@ -1,4 +1,5 @@
 """Renderer: frames (deterministic, sensitive to deflection and hub angle), animation files, env render."""
+
 from __future__ import annotations
 
 import math
@@ -46,7 +47,7 @@ def state(model, t=0.0, psi=0.0, target=0.3, tip=0.0):
 
 
 def beam_pixels(frame, tol=40):
-    rgb = np.array([int(BEAM_COLOR[k:k + 2], 16) for k in (1, 3, 5)])
+    rgb = np.array([int(BEAM_COLOR[k : k + 2], 16) for k in (1, 3, 5)])
     mask = np.abs(frame.astype(int) - rgb).max(-1) < tol
     rows, cols = np.nonzero(mask)
     assert rows.size > 50, "no beam drawn"

@@ -1,4 +1,5 @@
 """Robust input shapers (agents.shaping: ZVDD, EI, SI) against an independent residual-vibration computation, and their policies."""
+
 from __future__ import annotations
 
 import math
@@ -148,7 +149,9 @@ def test_robust_shapers_beat_zvd_on_a_detuned_plant(cfg):
     out = {}
     for name, pol in (("zvd", make_policy("zvd", quiet)), ("ei", EIPolicy(quiet)), ("si", SIPolicy(quiet))):
         env = RotbeamVectorEnv(num_envs=1, config=quiet)
-        obs, _ = env.reset(seed=0, options={"params": {"section.material.E1": 1.5 * E1, "task.T0": 1.5, "task.psi0": 0.3}})
+        obs, _ = env.reset(
+            seed=0, options={"params": {"section.material.E1": 1.5 * E1, "task.T0": 1.5, "task.psi0": 0.3}}
+        )
         for _ in range(env.max_episode_steps):
             a, _ = pol.predict(obs)
             obs, *_ = env.step(a)

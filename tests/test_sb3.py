@@ -1,4 +1,5 @@
 """The Stable-Baselines3 adapter (agents/sb3.py): SB3's env checker, rollout equal to the native vector env, PPO."""
+
 from __future__ import annotations
 
 import gymnasium as gym
@@ -30,8 +31,14 @@ def test_sb3_check_env_passes(env_id):
 
 
 def _native(n=N, **kw):
-    return gym.make_vec(FAST, num_envs=n, vectorization_mode="vector_entry_point",
-                        autoreset_mode=AutoresetMode.SAME_STEP, max_episode_steps=STEPS, **kw)
+    return gym.make_vec(
+        FAST,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        max_episode_steps=STEPS,
+        **kw,
+    )
 
 
 def test_adapter_is_a_vecenv_with_single_spaces():
@@ -91,8 +98,9 @@ def test_rollout_equals_native_vector_env_through_episode_ends():
 
 
 def test_reset_uses_seed_once_and_existing_vector_env():
-    native = RotbeamVectorEnv(num_envs=2, preset="slew_flexible", max_episode_steps=STEPS,
-                              autoreset_mode=AutoresetMode.SAME_STEP)
+    native = RotbeamVectorEnv(
+        num_envs=2, preset="slew_flexible", max_episode_steps=STEPS, autoreset_mode=AutoresetMode.SAME_STEP
+    )
     adapter = RotbeamSB3VecEnv(native, seed=4)
     first = adapter.reset()
     adapter.seed(4)
@@ -143,7 +151,9 @@ def test_tiny_ppo_learns_on_the_environment_s_own_transitions():
     assert model.num_timesteps == 32
     buf = model.rollout_buffer
     if buf.generator_ready:  # the update flattened the buffer to (n_envs * n_steps, ...), env-major
-        observations, actions = (a.reshape(2, buf.buffer_size, -1).swapaxes(0, 1) for a in (buf.observations, buf.actions))
+        observations, actions = (
+            a.reshape(2, buf.buffer_size, -1).swapaxes(0, 1) for a in (buf.observations, buf.actions)
+        )
     else:
         observations, actions = buf.observations, buf.actions
     replay = make_sb3_env(FAST, 2, 0, max_episode_steps=10)

@@ -307,8 +307,15 @@ def test_section_properties_reject_inadmissible_values():
     good = dict(EA=1e7, EI=1e3, EI4=0.0, GAs=1e6, GI=0.0, rhoA=0.2, rhoI=1e-5)
     with pytest.raises(ValueError, match=r"^section\.EA = 0 is not admissible: must be a finite number > 0$"):
         SectionProperties(**{**good, "EA": 0})
-    for key, bad in (("EI", math.inf), ("rhoA", -1.0), ("GAs", math.nan), ("GAs", 0.0), ("rhoI", -1e-9),
-                     ("EI4", math.inf), ("GI", -1.0)):
+    for key, bad in (
+        ("EI", math.inf),
+        ("rhoA", -1.0),
+        ("GAs", math.nan),
+        ("GAs", 0.0),
+        ("rhoI", -1e-9),
+        ("EI4", math.inf),
+        ("GI", -1.0),
+    ):
         with pytest.raises(ValueError, match=rf"section\.{key} = {bad} is not admissible"):
             SectionProperties(**{**good, key: bad})
     with pytest.raises(ValueError, match=r"section\.EA = abc"):
@@ -330,8 +337,13 @@ def test_a_batch_of_sections_equals_one_section_per_sample_exactly():
     mat = {"E1": E1, "E2": AS4.E2, "G12": G12, "nu12": AS4.nu12, "rho": AS4.rho}
     batch = box_section(width=b, height=H, wall=wall, layup=[0, 90, 90, 0], material=mat)
     for i in range(S):
-        one = box_section(width=float(b[i]), height=H, wall=float(wall[i]), layup=[0, 90, 90, 0],
-                          material={**mat, "E1": float(E1[i]), "G12": float(G12[i])})
+        one = box_section(
+            width=float(b[i]),
+            height=H,
+            wall=float(wall[i]),
+            layup=[0, 90, 90, 0],
+            material={**mat, "E1": float(E1[i]), "G12": float(G12[i])},
+        )
         for f in dataclasses.fields(SectionProperties):
             assert getattr(batch, f.name).shape == (S,)
             assert getattr(batch, f.name)[i] == getattr(one, f.name), f.name

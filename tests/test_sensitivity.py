@@ -1,4 +1,5 @@
 """Global sensitivity: SALib wrapper on analytic functions, study sensitivity on a tiny study, reproducibility."""
+
 from __future__ import annotations
 
 import math
@@ -41,8 +42,14 @@ def test_ppf_transform_and_several_outputs():
     def ppf(u):
         return -math.pi + 2.0 * math.pi * u
 
-    res = sobol_indices(lambda X: np.column_stack([ishigami(X), X[:, 0] + 2.0 * X[:, 1]]), ["a", "b", "c"], ppf,
-                        1024, 5, qoi_names=["ishigami", "linear"])
+    res = sobol_indices(
+        lambda X: np.column_stack([ishigami(X), X[:, 0] + 2.0 * X[:, 1]]),
+        ["a", "b", "c"],
+        ppf,
+        1024,
+        5,
+        qoi_names=["ishigami", "linear"],
+    )
     assert set(res) == {"ishigami", "linear"}
     assert abs(res["ishigami"]["b"]["S1"] - ISHIGAMI_S1[1]) < 0.05
     assert abs(res["linear"]["a"]["S1"] - 0.2) < 0.05 and abs(res["linear"]["b"]["S1"] - 0.8) < 0.05
@@ -76,8 +83,9 @@ def test_linear_model_through_a_probability_model_has_its_variance_shares():
     var X_i = (delta_i mean_i)^2 for both laws (Eqs. 33-34)."""
     from rotbeam_env.uq.probability import ProbabilityModel
 
-    prob = ProbabilityModel.from_spec({"V1": {"mean": 1e6, "delta": 0.2}, "V3": {"mean": 0.1, "delta": 0.3},
-                                       "V5": {"mean": 2.0, "delta": 0.1}})
+    prob = ProbabilityModel.from_spec(
+        {"V1": {"mean": 1e6, "delta": 0.2}, "V3": {"mean": 0.1, "delta": 0.3}, "V5": {"mean": 2.0, "delta": 0.1}}
+    )
     c = np.array([1e-6, 4.0, 0.5])
     var = (c * np.array([0.2 * 1e6, 0.3 * 0.1, 0.1 * 2.0])) ** 2
     share = var / var.sum()  # 0.04, 0.0144, 0.01 over 0.0644: 0.62, 0.22, 0.16

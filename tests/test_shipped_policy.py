@@ -1,4 +1,5 @@
 """The shipped learned policy (agents/trained_policies/slew_flexible_ppo) loads and does its job."""
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -7,6 +7,7 @@ minimum time), hand counts on constructed records, or the equality of two paths 
 environments, the compiled bookkeeping and the numpy one). The co-rotational plant runs on the numpy
 path; the tests that would compile the step set ROTBEAM_KERNEL=numpy.
 """
+
 from __future__ import annotations
 
 import copy
@@ -82,6 +83,7 @@ def test_payload_set_exactly_and_it_changes_the_plant():
 def test_payload_is_not_observed():
     """Same seed, two payloads: the first observation is the same (noise included), later ones differ
     (through the root strain gauge only)."""
+
     def run(mass):
         env = gym.make(ID)
         obs, _ = env.reset(seed=4, options={"params": {"payload.mass": mass, "task.psi0": 1.0, "task.T0_ratio": 1.4}})
@@ -139,16 +141,21 @@ def test_T0_is_tied_to_the_bang_bang_minimum_time_on_every_draw():
     assert cfg.episode_time == pytest.approx(cfg.manoeuvre_time_max + cfg.settle)
 
 
-@pytest.mark.parametrize("change, word", [
-    ({"task": {"T0_ratio": 0.9}}, "task.T0_ratio = 0.9"),
-    ({"randomize": {"task.T0_ratio": {"law": "uniform", "delta": 0.3}}}, "must stay >= 1"),
-    ({"randomize": {"task.T0": {"law": "uniform", "delta": 0.1}}}, "follows task.T0_ratio"),
-    ({"task": {"kind": "eq38", "T0_ratio": 1.5}, "randomize": {}}, "only the slew task"),
-    ({"observation": {"signals": ["angle_error", "pixels"]}}, "observation.signals"),
-    ({"observation": {"signals": ["rate"], "mode": "measured"}, "disturbance": {"noise": {"tip_accel": 0.1}}},
-     "tip_accel"),
-    ({"payload_gyration": -0.1}, "payload_gyration"),
-])
+@pytest.mark.parametrize(
+    "change, word",
+    [
+        ({"task": {"T0_ratio": 0.9}}, "task.T0_ratio = 0.9"),
+        ({"randomize": {"task.T0_ratio": {"law": "uniform", "delta": 0.3}}}, "must stay >= 1"),
+        ({"randomize": {"task.T0": {"law": "uniform", "delta": 0.1}}}, "follows task.T0_ratio"),
+        ({"task": {"kind": "eq38", "T0_ratio": 1.5}, "randomize": {}}, "only the slew task"),
+        ({"observation": {"signals": ["angle_error", "pixels"]}}, "observation.signals"),
+        (
+            {"observation": {"signals": ["rate"], "mode": "measured"}, "disturbance": {"noise": {"tip_accel": 0.1}}},
+            "tip_accel",
+        ),
+        ({"payload_gyration": -0.1}, "payload_gyration"),
+    ],
+)
 def test_bad_configs_are_refused_by_name(change, word):
     with pytest.raises(ConfigError, match=word.replace(".", r"\.")):
         load_env_config("slew_payload", change)
@@ -195,9 +202,14 @@ def test_vector_env_equals_single_envs_through_resets():
 def test_tip_accelerometer_is_the_difference_of_the_tip_rate():
     """With record_dt = dt the accelerometer is (tip_v_dot(t) - tip_v_dot(t - dt)) / dt, scaled by
     1 % of L times omega_1^2; selected after the measured signals, in the order given."""
-    env = gym.make(ID, config={"control": {"dt": 0.02, "max_accel": 2.0, "record_dt": 0.02},
-                               "observation": {"signals": ["tip_accel", "angle_error"]},
-                               "disturbance": {"noise": {}}})
+    env = gym.make(
+        ID,
+        config={
+            "control": {"dt": 0.02, "max_accel": 2.0, "record_dt": 0.02},
+            "observation": {"signals": ["tip_accel", "angle_error"]},
+            "disturbance": {"noise": {}},
+        },
+    )
     core = env.unwrapped.core
     obs, info = env.reset(seed=0, options={"params": {"payload.mass": 0.1}})
     assert obs.shape == (2,) and obs[0] == 0.0
@@ -215,8 +227,13 @@ def test_tip_accelerometer_is_the_difference_of_the_tip_rate():
 def test_observe_kernel_equals_numpy_with_the_accelerometer_and_a_selection():
     """kernels_env.observe (called directly: only it compiles) against Core.observe's numpy branch,
     with noise on the accelerometer's extra column and a column selection."""
-    cfg = load_env_config("slew_flexible", {"observation": {"signals": ["root_strain", "tip_accel", "rate"]},
-                                            "disturbance": {"noise": {"tip_accel": 0.05, "rate": 0.01}}})
+    cfg = load_env_config(
+        "slew_flexible",
+        {
+            "observation": {"signals": ["root_strain", "tip_accel", "rate"]},
+            "disturbance": {"noise": {"tip_accel": 0.05, "rate": 0.01}},
+        },
+    )
     core = Core(cfg, 4)
     rngs = [np.random.default_rng(30 + i) for i in range(4)]
     core.reset(np.arange(4), rngs)
@@ -226,10 +243,27 @@ def test_observe_kernel_equals_numpy_with_the_accelerometer_and_a_selection():
     ref = core.observe(copy.deepcopy(rngs), idx)
     noise = np.array([copy.deepcopy(rngs)[i].standard_normal(core._noise_cols.size) for i in idx])
     full = np.empty((idx.size, core._row_size), np.float32)
-    kernels_env.observe(idx, core.target, core.plant.psi, core.plant.omega, core.T0, core.t, core.signals,
-                        core._signal_scales, core._obs_task, core.last_action, core.psi_s, core.rate_s, core.T_s,
-                        core._noise_cols, core._noise_std, noise, core._extra_entries(),
-                        float(cfg.limits.observation_bound), full)
+    kernels_env.observe(
+        idx,
+        core.target,
+        core.plant.psi,
+        core.plant.omega,
+        core.T0,
+        core.t,
+        core.signals,
+        core._signal_scales,
+        core._obs_task,
+        core.last_action,
+        core.psi_s,
+        core.rate_s,
+        core.T_s,
+        core._noise_cols,
+        core._noise_std,
+        noise,
+        core._extra_entries(),
+        float(cfg.limits.observation_bound),
+        full,
+    )
     assert ref.shape == (3, 3)
     np.testing.assert_array_equal(full[:, core._cols], ref)
 
@@ -255,10 +289,15 @@ def _constructed(core):
     # episode 2: tip outside at the end of every interval: never settled; the strain over the allowable
     v[:, :, 2] = [[0.0, 0.004], [0.0, 0.004], [0.0, 0.004], [0.0, 0.004]]
     e[:, :, 2] = 3e-4
-    hub = [(np.array([1.0, 1.0 - 0.0015, 1.0]), np.array([0.0, 0.04, 0.0]))] + \
-          [(np.array([1.0, 1.0, 1.0]), np.zeros(3))] * 3
-    expected = [((0.02, 0.02, np.inf), (1, 0, 1)), ((0.02, 0.02, np.inf), (1, 0, 2)),
-                ((0.06, 0.02, np.inf), (2, 0, 3)), ((0.06, 0.02, np.inf), (2, 0, 4))]
+    hub = [(np.array([1.0, 1.0 - 0.0015, 1.0]), np.array([0.0, 0.04, 0.0]))] + [
+        (np.array([1.0, 1.0, 1.0]), np.zeros(3))
+    ] * 3
+    expected = [
+        ((0.02, 0.02, np.inf), (1, 0, 1)),
+        ((0.02, 0.02, np.inf), (1, 0, 2)),
+        ((0.06, 0.02, np.inf), (2, 0, 3)),
+        ((0.06, 0.02, np.inf), (2, 0, 4)),
+    ]
     recs = []
     for k in range(4):
         rec = np.zeros((2, B, 3))
@@ -269,8 +308,9 @@ def _constructed(core):
 
 @pytest.mark.parametrize("path", ["numpy", "compiled"])
 def test_settling_time_and_violations_on_a_constructed_record(path):
-    cfg = load_env_config("slew_flexible", {"limits": {"settle_tip": 0.001, "settle_angle": 0.001,
-                                                       "strain_allowable": 2.5e-4}})
+    cfg = load_env_config(
+        "slew_flexible", {"limits": {"settle_tip": 0.001, "settle_angle": 0.001, "strain_allowable": 2.5e-4}}
+    )
     core = Core(cfg, 3)
     recs, hub, expected = _constructed(core)
     core.plant.stepper._compiled = path == "compiled"  # (the kernel alone compiles)
@@ -330,6 +370,7 @@ def test_full_acceleration_violates_a_small_allowable_only(allowable):
 def test_validity_follows_the_corotational_strains_not_the_deflection():
     """A nominal slew goes past 1 % of L at the tip (the moderate-rotation limit) and stays valid on
     the co-rotational measures; a tiny chord-rotation limit makes the same run invalid."""
+
     def run(limits):
         env = gym.make(ID, config={"limits": limits, "disturbance": {"noise": {}}})
         _, info = env.reset(seed=0, options={"params": {"payload.mass": 0.3, "task.psi0": 1.5, "task.T0_ratio": 1.3}})

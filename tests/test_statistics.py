@@ -85,7 +85,7 @@ def test_eq37_converges_to_limit():
     for m in (1000, 10000, n):
         assert abs(conv[m - 1] ** 2 - limit2) < 5 * sigma**2 / np.sqrt(2 * m)
     # the error shrinks: the last tenth of the curve stays much closer to the limit than the first samples
-    assert np.max(np.abs(conv[-n // 10:] ** 2 - limit2)) < 5 * sigma**2 / np.sqrt(2 * 0.9 * n)
+    assert np.max(np.abs(conv[-n // 10 :] ** 2 - limit2)) < 5 * sigma**2 / np.sqrt(2 * 0.9 * n)
 
 
 def test_norm2_integral_exact_for_linear_integrands():

@@ -1,4 +1,5 @@
 """Studies as files: listing, running a small study end to end, refusal of foreign results, report, resume."""
+
 from __future__ import annotations
 
 import json

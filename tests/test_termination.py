@@ -1,4 +1,5 @@
 """Ending an episode by divergence never pays (reward.termination = "bound", rewards.termination_bound)."""
+
 from __future__ import annotations
 
 import gymnasium as gym
@@ -37,12 +38,22 @@ def test_the_bound_covers_every_continuation_and_never_grows():
         t = t + dt * live
         tip = rng.uniform(-v_max, v_max, B)
         last = live & (j == steps_left)
-        r = rewards.reward(W, dt / T_s, tip_v=tip, angle_error=e, rate_=w, action=u, after=t > T0 + 1e-9,
-                           diverged=np.zeros(B, bool), last=last)
+        r = rewards.reward(
+            W,
+            dt / T_s,
+            tip_v=tip,
+            angle_error=e,
+            rate_=w,
+            action=u,
+            after=t > T0 + 1e-9,
+            diverged=np.zeros(B, bool),
+            last=last,
+        )
         cost += np.where(live, -r, 0.0)
         if j in (5, 20):  # a later divergence: the bound from there plus the costs so far
-            later = rewards.termination_bound(W, dt / T_s, steps_left=np.maximum(steps_left - j, 0), t=t,
-                                              angle_error=e, rate_=w, **kw)
+            later = rewards.termination_bound(
+                W, dt / T_s, steps_left=np.maximum(steps_left - j, 0), t=t, angle_error=e, rate_=w, **kw
+            )
             assert np.all(cost + np.where(steps_left > j, later, 0.0) <= bound0 * (1 + 1e-12) + 1e-9)
     assert np.all(cost <= bound0 * (1 + 1e-12) + 1e-9)
     assert np.all(bound0[steps_left > 0] > 0)
@@ -53,10 +64,18 @@ def test_no_policy_gains_by_diverging():
     """A full-acceleration hub drive whose tip exceeds a tight deflection limit diverges; with the
     bound its return is below that of doing nothing for the whole episode (which never diverges but
     pays the whole positioning cost); with no charge it would have been above (the bug)."""
-    overrides = {"reward": {"vibration": 1.0, "position": 300.0, "rate": 300.0, "effort": 0.01,
-                            "divergence": 100.0, "final": 3000.0},
-                 "limits": {"valid_deflection": 0.001, "max_deflection": 0.002, "observation_bound": 100.0},
-                 "disturbance": {"noise": {}, "impulse_probability": 0.0, "impulse": 0.0}}
+    overrides = {
+        "reward": {
+            "vibration": 1.0,
+            "position": 300.0,
+            "rate": 300.0,
+            "effort": 0.01,
+            "divergence": 100.0,
+            "final": 3000.0,
+        },
+        "limits": {"valid_deflection": 0.001, "max_deflection": 0.002, "observation_bound": 100.0},
+        "disturbance": {"noise": {}, "impulse_probability": 0.0, "impulse": 0.0},
+    }
 
     def episode_return(action, termination):
         cfg = dict(overrides, reward=dict(overrides["reward"], termination=termination))

@@ -1,4 +1,5 @@
 """Training: tiny runs of each algorithm, save/load round trip, resume, bad input (needs the rl extra)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -12,11 +13,25 @@ from agents.trained import PolicyLoadError, load_policy  # noqa: E402
 
 FLEX = "rotbeam_env/SlewFlexible-v0"
 TINY = {
-    "ppo": {"n_envs": 4, "policy": "MlpPolicy", "normalize": "{'norm_obs': True, 'norm_reward': True}",
-            "env_wrapper": [{"agents.residual.ResidualAction": {"base": "lqr", "scale": 0.2}}],
-            "n_steps": 32, "batch_size": 64, "n_epochs": 1},
-    "sac": {"n_envs": 2, "policy": "MlpPolicy", "normalize": "{'norm_obs': True, 'norm_reward': False}",
-            "learning_starts": 32, "batch_size": 32, "train_freq": 4, "gradient_steps": 1, "buffer_size": 1000},
+    "ppo": {
+        "n_envs": 4,
+        "policy": "MlpPolicy",
+        "normalize": "{'norm_obs': True, 'norm_reward': True}",
+        "env_wrapper": [{"agents.residual.ResidualAction": {"base": "lqr", "scale": 0.2}}],
+        "n_steps": 32,
+        "batch_size": 64,
+        "n_epochs": 1,
+    },
+    "sac": {
+        "n_envs": 2,
+        "policy": "MlpPolicy",
+        "normalize": "{'norm_obs': True, 'norm_reward': False}",
+        "learning_starts": 32,
+        "batch_size": 32,
+        "train_freq": 4,
+        "gradient_steps": 1,
+        "buffer_size": 1000,
+    },
 }
 
 
@@ -43,8 +58,17 @@ def _config(tmp_path, algo, **extra):
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_tiny_training_completes_saves_and_round_trips(tmp_path, algo):
     out = tmp_path / "run"
-    s = train(algo, FLEX, timesteps=128, seed=0, out=out, config=_config(tmp_path, algo), eval_episodes=2,
-              eval_freq=16, progress=False)
+    s = train(
+        algo,
+        FLEX,
+        timesteps=128,
+        seed=0,
+        out=out,
+        config=_config(tmp_path, algo),
+        eval_episodes=2,
+        eval_freq=16,
+        progress=False,
+    )
     assert s["timesteps"] >= 128
     for f in ("model.zip", "vecnormalize.pkl", "run.yaml", "train.json"):
         assert (out / f).exists(), f
@@ -75,10 +99,13 @@ def test_resume_from_last_checkpoint(tmp_path):
     assert s["resumed_from"] is not None and s["timesteps"] >= 256
 
 
-@pytest.mark.parametrize("args, word", [
-    (dict(algo="dqn", env_id=FLEX), "algo"),
-    (dict(algo="ppo", env_id="CartPole-v1"), "unknown"),
-])
+@pytest.mark.parametrize(
+    "args, word",
+    [
+        (dict(algo="dqn", env_id=FLEX), "algo"),
+        (dict(algo="ppo", env_id="CartPole-v1"), "unknown"),
+    ],
+)
 def test_bad_algo_or_env(args, word):
     with pytest.raises(TrainingError, match=word):
         load_hyperparams(args["algo"], args["env_id"])

@@ -1,6 +1,7 @@
 """A matplotlib backend with windows that are not on a screen (Agg canvases with a window manager
 that records `show` and `flush_events`), so that render_mode='human' runs its window path in a
 headless test: `matplotlib.pyplot.switch_backend("module://window_backend")`."""
+
 from __future__ import annotations
 
 from matplotlib.backend_bases import FigureManagerBase, _Backend

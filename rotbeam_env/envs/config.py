@@ -6,6 +6,7 @@ settling window, the random parameters (dotted keys, gamma or uniform laws), sen
 tip impulses, reward weights, and the limits that end or flag an episode. The parts (task, control,
 reward, disturbance, limits) are in `config_parts`; the random parameters and the whole are here.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -65,9 +66,16 @@ class Dispersion:
         zero_ok = self.key in PAYLOAD_KEYS
         ok = 0.0 < d <= DELTA_MAX if self.law == "gamma" else d <= DELTA_MAX if zero_ok else d < DELTA_MAX
         if not ok:
-            rule = ("0 < delta <= 1/sqrt(3)" if self.law == "gamma" else
-                    "0 <= delta <= 1/sqrt(3)" if zero_ok else "0 <= delta < 1/sqrt(3)")
-            raise ConfigError(f"randomize.{self.key}.delta = {self.delta!r} is not admissible: the {self.law} law needs {rule}")
+            rule = (
+                "0 < delta <= 1/sqrt(3)"
+                if self.law == "gamma"
+                else "0 <= delta <= 1/sqrt(3)"
+                if zero_ok
+                else "0 <= delta < 1/sqrt(3)"
+            )
+            raise ConfigError(
+                f"randomize.{self.key}.delta = {self.delta!r} is not admissible: the {self.law} law needs {rule}"
+            )
         object.__setattr__(self, "delta", d)
 
     def bounds(self, mean: float) -> tuple[float, float]:
@@ -100,7 +108,9 @@ class EnvConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "settle", _positive("settle", self.settle))
         if self.observation not in OBSERVATION_MODES:
-            raise ConfigError(f"observation = {self.observation!r} is not admissible: must be one of {', '.join(OBSERVATION_MODES)}")
+            raise ConfigError(
+                f"observation = {self.observation!r} is not admissible: must be one of {', '.join(OBSERVATION_MODES)}"
+            )
         self._check_signals()
         keys = [d.key for d in self.randomize]
         if self.task.T0_ratio is not None and "task.T0" in keys:
@@ -108,12 +118,16 @@ class EnvConfig:
         if self.task.T0_ratio is None and "task.T0_ratio" in keys:
             raise ConfigError("randomize.task.T0_ratio: set task.T0_ratio (its mean) first")
         if self.task.T0_ratio is not None and self.support("task.T0_ratio")[0] < 1.0:
-            raise ConfigError(f"randomize.task.T0_ratio reaches {self.support('task.T0_ratio')[0]:.4g}: its support "
-                              "must stay >= 1 (use the uniform law with mean (1 - sqrt(3) delta) >= 1)")
+            raise ConfigError(
+                f"randomize.task.T0_ratio reaches {self.support('task.T0_ratio')[0]:.4g}: its support "
+                "must stay >= 1 (use the uniform law with mean (1 - sqrt(3) delta) >= 1)"
+            )
         if self.payload_gyration is not None:
             k = _positive("payload_gyration", self.payload_gyration, zero=True)
             if "payload.inertia" in keys:
-                raise ConfigError("randomize.payload.inertia: the inertia follows payload.mass through payload_gyration")
+                raise ConfigError(
+                    "randomize.payload.inertia: the inertia follows payload.mass through payload_gyration"
+                )
             object.__setattr__(self, "payload_gyration", k)
             m = float(self.plant.payload.mass)
             object.__setattr__(self, "plant", apply_overrides(self.plant, [f"payload.inertia={m * k * k!r}"]))
@@ -133,8 +147,10 @@ class EnvConfig:
         bad = [x for x in sig if x not in SIGNALS]
         if bad or not sig or len(set(sig)) != len(sig):
             why = f"unknown {bad}" if bad else "empty" if not sig else "a signal is given twice"
-            raise ConfigError(f"observation.signals = {list(sig)} is not admissible ({why}): choose distinct names "
-                              f"among {', '.join(SIGNALS)}")
+            raise ConfigError(
+                f"observation.signals = {list(sig)} is not admissible ({why}): choose distinct names "
+                f"among {', '.join(SIGNALS)}"
+            )
         object.__setattr__(self, "signals", sig)
         if self.disturbance.noise.get("tip_accel", 0.0) > 0 and "tip_accel" not in sig:
             raise ConfigError("disturbance.noise.tip_accel: the tip accelerometer is not in observation.signals")
@@ -177,8 +193,10 @@ class EnvConfig:
                 raise ConfigError(f"randomize: {key} = {v!r} is not a number and cannot be random")
             return float(v)
         usable = ", ".join(HUB_KEYS + TASK_KEYS + PAYLOAD_KEYS)
-        raise ConfigError(f"randomize: key {key!r} cannot be random: use {usable} or a numeric section.* key "
-                          "(e.g. section.material.E1)")
+        raise ConfigError(
+            f"randomize: key {key!r} cannot be random: use {usable} or a numeric section.* key "
+            "(e.g. section.material.E1)"
+        )
 
     @property
     def section_keys(self) -> tuple[str, ...]:
@@ -214,7 +232,9 @@ class EnvConfig:
             return 4.0
         hi = self.support("task.T0")[1]
         if not math.isfinite(hi):
-            raise ConfigError("randomize.task.T0, T0_ratio and psi0 must use the uniform law (a bounded manoeuvre time)")
+            raise ConfigError(
+                "randomize.task.T0, T0_ratio and psi0 must use the uniform law (a bounded manoeuvre time)"
+            )
         return hi
 
     @property
@@ -249,8 +269,13 @@ class EnvConfig:
             kw["plant"] = load_config(path, list(plant.get("set") or []))
         else:
             kw["plant"] = Config.from_dict(plant)
-        parts = {"task": TaskConfig, "control": ControlConfig, "reward": RewardConfig,
-                 "disturbance": DisturbanceConfig, "limits": LimitsConfig}
+        parts = {
+            "task": TaskConfig,
+            "control": ControlConfig,
+            "reward": RewardConfig,
+            "disturbance": DisturbanceConfig,
+            "limits": LimitsConfig,
+        }
         for name, klass in parts.items():
             if name in data:
                 values = data[name] or {}
@@ -272,22 +297,34 @@ class EnvConfig:
         obs = kw.get("observation")
         if isinstance(obs, Mapping):  # {mode: measured | full, signals: [...]}
             if set(obs) - {"mode", "signals"}:
-                raise ConfigError(f"observation: unknown key(s) {sorted(set(obs) - {'mode', 'signals'})}; valid: mode, signals")
+                raise ConfigError(
+                    f"observation: unknown key(s) {sorted(set(obs) - {'mode', 'signals'})}; valid: mode, signals"
+                )
             kw["observation"] = obs.get("mode", "measured")
             kw["signals"] = obs.get("signals", MEASURED)
         return cls(**kw)
 
     def to_dict(self) -> dict:
         """Plain, YAML-safe dict; from_dict(to_dict()) rebuilds an equal config."""
-        plain = lambda obj: {f.name: (dict(v) if isinstance(v := getattr(obj, f.name), Mapping) else v)  # noqa: E731
-                             for f in dataclasses.fields(obj)}
+
+        def plain(obj) -> dict:
+            return {
+                f.name: (dict(v) if isinstance(v := getattr(obj, f.name), Mapping) else v)
+                for f in dataclasses.fields(obj)
+            }
+
         return {
-            "plant": self.plant.to_dict(), "task": plain(self.task),
+            "plant": self.plant.to_dict(),
+            "task": plain(self.task),
             "randomize": {d.key: {"law": d.law, "delta": d.delta} for d in self.randomize},
-            "control": {k: v for k, v in plain(self.control).items()}, "settle": self.settle,
-            "observation": self.observation if self.signals == MEASURED else
-            {"mode": self.observation, "signals": list(self.signals)},
-            "reward": plain(self.reward), "disturbance": plain(self.disturbance), "limits": plain(self.limits),
+            "control": {k: v for k, v in plain(self.control).items()},
+            "settle": self.settle,
+            "observation": self.observation
+            if self.signals == MEASURED
+            else {"mode": self.observation, "signals": list(self.signals)},
+            "reward": plain(self.reward),
+            "disturbance": plain(self.disturbance),
+            "limits": plain(self.limits),
             "payload_gyration": self.payload_gyration,
         }
 

@@ -3,6 +3,7 @@ reward weights, the disturbances and the limits, each a frozen dataclass validat
 
 Units SI; the keys and their meaning are in docs/environments.md.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -58,8 +59,11 @@ class TaskConfig:
         if self.T0_ratio is not None:
             r = _positive("task.T0_ratio", self.T0_ratio)
             if r < 1.0 or self.kind != "slew":
-                why = "must be >= 1 (no rest-to-rest slew is faster than bang-bang at control.max_accel)" if r < 1.0 \
+                why = (
+                    "must be >= 1 (no rest-to-rest slew is faster than bang-bang at control.max_accel)"
+                    if r < 1.0
                     else "only the slew task has a manoeuvre time to derive (use null for eq38)"
+                )
                 raise ConfigError(f"task.T0_ratio = {self.T0_ratio!r} is not admissible: {why}")
             object.__setattr__(self, "T0_ratio", r)
 
@@ -77,7 +81,9 @@ class ControlConfig:
         r = self.dt if r == 0.0 else r
         m = self.dt / r
         if abs(m - round(m)) > 1e-9 or round(m) < 1:
-            raise ConfigError(f"control.record_dt = {self.record_dt!r} is not admissible: must divide control.dt = {self.dt}")
+            raise ConfigError(
+                f"control.record_dt = {self.record_dt!r} is not admissible: must divide control.dt = {self.dt}"
+            )
         object.__setattr__(self, "record_dt", r)
 
     @property
@@ -105,8 +111,10 @@ class RewardConfig:
             if f.name != "termination":
                 object.__setattr__(self, f.name, _positive(f"reward.{f.name}", getattr(self, f.name), zero=True))
         if self.termination not in TERMINATION_RULES:
-            raise ConfigError(f"reward.termination = {self.termination!r} is not admissible: must be one of "
-                              f"{', '.join(TERMINATION_RULES)}")
+            raise ConfigError(
+                f"reward.termination = {self.termination!r} is not admissible: must be one of "
+                f"{', '.join(TERMINATION_RULES)}"
+            )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -151,5 +159,7 @@ class LimitsConfig:
         for f in dataclasses.fields(self):
             object.__setattr__(self, f.name, _positive(f"limits.{f.name}", getattr(self, f.name)))
         if self.max_deflection <= self.valid_deflection:
-            raise ConfigError(f"limits.max_deflection = {self.max_deflection} is not admissible: must exceed "
-                              f"limits.valid_deflection = {self.valid_deflection}")
+            raise ConfigError(
+                f"limits.max_deflection = {self.max_deflection} is not admissible: must exceed "
+                f"limits.valid_deflection = {self.valid_deflection}"
+            )

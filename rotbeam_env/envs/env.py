@@ -1,4 +1,5 @@
 """The Gymnasium environment: rest-to-rest positioning of the hub of a flexible rotating beam."""
+
 from __future__ import annotations
 
 import math
@@ -192,10 +193,16 @@ class RotbeamEnv(gym.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
 
-    def __init__(self, config: EnvConfig | str | Path | dict | None = None, render_mode: str | None = None,
-                 preset: str = "slew_flexible"):
+    def __init__(
+        self,
+        config: EnvConfig | str | Path | dict | None = None,
+        render_mode: str | None = None,
+        preset: str = "slew_flexible",
+    ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r} is not admissible: must be None or one of {self.metadata['render_modes']}")
+            raise ValueError(
+                f"render_mode = {render_mode!r} is not admissible: must be None or one of {self.metadata['render_modes']}"
+            )
         self.config = resolve_config(config, preset)
         self.render_mode = render_mode
         self.core = Core(self.config, 1)
@@ -241,9 +248,14 @@ class RotbeamEnv(gym.Env):
     # -- rendering ---------------------------------------------------------------------------------
     def _frame_state(self) -> dict:
         c = self.core
-        return {"t": float(c.t[0]), "psi": float(c.plant.psi[0]), "target": float(c.target[0]),
-                "eta": c.plant.stepper.eta[0].copy(), "T0": float(c.T0[0]),
-                "alpha": float(c.params["beam.clamp_angle"][0])}
+        return {
+            "t": float(c.t[0]),
+            "psi": float(c.plant.psi[0]),
+            "target": float(c.target[0]),
+            "eta": c.plant.stepper.eta[0].copy(),
+            "T0": float(c.T0[0]),
+            "alpha": float(c.params["beam.clamp_angle"][0]),
+        }
 
     def _frames(self) -> list[dict]:
         """The episode's states with the beam's free dofs q = Phi eta (formed when drawn, not every

@@ -9,6 +9,7 @@ where one-by-one draws would have left it: back to the state the block started f
 forward by the rows used. So every number, the noise and every later draw, is the same as with
 one draw per observation (tests/test_env.py).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -4,6 +4,7 @@ One function draws every random parameter of a batch of episodes, batch first, f
 environment's generator; fixed ones take their configured (mean) values. `check_params` is the
 edge validation of `reset(options={"params": ...})`.
 """
+
 from __future__ import annotations
 
 import math
@@ -23,8 +24,9 @@ def parameter_names(cfg: EnvConfig) -> tuple[str, ...]:
 
 def derived_names(cfg: EnvConfig) -> tuple[str, ...]:
     """Keys computed from the drawn ones (`derive`): T0 from T0_ratio, the payload inertia from its mass."""
-    return (("task.T0",) if cfg.task.T0_ratio is not None else ()) + \
-        (("payload.inertia",) if cfg.payload_gyration is not None else ())
+    return (("task.T0",) if cfg.task.T0_ratio is not None else ()) + (
+        ("payload.inertia",) if cfg.payload_gyration is not None else ()
+    )
 
 
 def derive(cfg: EnvConfig, p: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -66,8 +68,13 @@ def laws(cfg: EnvConfig, k_auto: float) -> list[tuple[str, str, float, float]]:
     return out
 
 
-def draw(cfg: EnvConfig, k_auto: float, n: int, rng: np.random.Generator,
-         plan: list[tuple[str, str, float, float]] | None = None) -> dict[str, np.ndarray]:
+def draw(
+    cfg: EnvConfig,
+    k_auto: float,
+    n: int,
+    rng: np.random.Generator,
+    plan: list[tuple[str, str, float, float]] | None = None,
+) -> dict[str, np.ndarray]:
     """n episodes' parameters, each (n,): gamma (Eq. 33) or uniform (Eq. 34) about the means.
     plan: `laws(cfg, k_auto)`, when the caller keeps it."""
     out = {}
@@ -102,10 +109,14 @@ def check_params(cfg: EnvConfig, k_auto: float, given: Mapping, n: int = 1) -> d
     out = {}
     for key in given:
         if key in derived_names(cfg):
-            raise ValueError(f"options['params'][{key!r}] cannot be set: it follows from "
-                             f"{'task.T0_ratio and task.psi0' if key == 'task.T0' else 'payload.mass (payload_gyration)'}")
+            raise ValueError(
+                f"options['params'][{key!r}] cannot be set: it follows from "
+                f"{'task.T0_ratio and task.psi0' if key == 'task.T0' else 'payload.mass (payload_gyration)'}"
+            )
         if key not in names:
-            raise ValueError(f"options['params']: unknown parameter {key!r}; this environment's parameters are {list(names)}")
+            raise ValueError(
+                f"options['params']: unknown parameter {key!r}; this environment's parameters are {list(names)}"
+            )
     mean = means(cfg, k_auto)
     for key in names:
         v = np.asarray(given.get(key, mean[key]), dtype=float)
@@ -121,13 +132,17 @@ def check_params(cfg: EnvConfig, k_auto: float, given: Mapping, n: int = 1) -> d
         elif positive and np.any(v <= 0):
             raise ValueError(f"options['params'][{key!r}] = {v.tolist()} is not admissible: must be > 0")
         if key == "task.T0_ratio" and np.any(v < 1.0):
-            raise ValueError(f"options['params'][{key!r}] = {v.tolist()} is not admissible: must be >= 1 (bang-bang "
-                             "at control.max_accel is the fastest slew)")
+            raise ValueError(
+                f"options['params'][{key!r}] = {v.tolist()} is not admissible: must be >= 1 (bang-bang "
+                "at control.max_accel is the fastest slew)"
+            )
         out[key] = v
     out.update(derive(cfg, out))
     if "task.T0" in out and (cfg.task.T0_ratio is not None or cfg.dispersion("task.T0") is not None):
         hi = cfg.manoeuvre_time_max
         if np.any(out["task.T0"] > hi * (1 + 1e-12)):
-            raise ValueError(f"options['params']: T0 = {out['task.T0'].tolist()} s is not admissible: the episode lasts "
-                             f"{cfg.episode_time} s, so T0 must be in (0, {hi}]")
+            raise ValueError(
+                f"options['params']: T0 = {out['task.T0'].tolist()} s is not admissible: the episode lasts "
+                f"{cfg.episode_time} s, so T0 must be in (0, {hi}]"
+            )
     return out

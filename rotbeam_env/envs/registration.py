@@ -1,4 +1,5 @@
 """The registered environment ids, their config presets (configs/envs/) and time limits."""
+
 from __future__ import annotations
 
 #: Gymnasium id -> preset name (configs/envs/NAME.yaml). A changed plant, task or reward is a new

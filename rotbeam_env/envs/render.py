@@ -12,6 +12,7 @@ Displacements are drawn magnified (MAGNIFY; 1 % of L shows as 10 % of L).
 A trace entry is a dict: t [s], psi [rad], target [rad], q (n,) free dofs, T0 [s], and optionally
 alpha [rad] (the episode's clamping angle; default: the configured mean).
 """
+
 from __future__ import annotations
 
 import shutil
@@ -114,11 +115,22 @@ class Renderer:
         (self.tip_trace,) = ax.plot([], [], color=TRACE_COLOR, lw=0.8)
         (self.beam,) = ax.plot([], [], color=BEAM_COLOR, lw=2.5, solid_capstyle="round")
         (self.tip,) = ax.plot([], [], "o", color=BEAM_COLOR, ms=4)
-        self.text = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", ha="left", fontsize=9, family="DejaVu Sans")
-        ax.text(0.02, 0.02, f"deflection x {MAGNIFY:g}", transform=ax.transAxes, va="bottom", ha="left",
-                fontsize=8, color="0.3")
-        ax.text(0.98, 0.02, "- - target ψ*", transform=ax.transAxes, va="bottom", ha="right", fontsize=8,
-                color=TARGET_COLOR)
+        self.text = ax.text(
+            0.02, 0.98, "", transform=ax.transAxes, va="top", ha="left", fontsize=9, family="DejaVu Sans"
+        )
+        ax.text(
+            0.02,
+            0.02,
+            f"deflection x {MAGNIFY:g}",
+            transform=ax.transAxes,
+            va="bottom",
+            ha="left",
+            fontsize=8,
+            color="0.3",
+        )
+        ax.text(
+            0.98, 0.02, "- - target ψ*", transform=ax.transAxes, va="bottom", ha="right", fontsize=8, color=TARGET_COLOR
+        )
         # Blitting: the static part is drawn once, the moving artists over it in a fixed order.
         self._dynamic = (self.target, self.axis, self.tip_trace, self.hub_mark, self.beam, self.tip, self.text)
         for a in self._dynamic:
@@ -134,7 +146,7 @@ class Renderer:
         full = np.zeros(q.shape[:-1] + (self._n_full,))
         full[..., self._free] = q
         d = assembly.DOFS_PER_NODE
-        return full[..., assembly.U::d], full[..., assembly.V::d]
+        return full[..., assembly.U :: d], full[..., assembly.V :: d]
 
     def positions(self, psi, q, alpha=None, magnify: float = MAGNIFY) -> np.ndarray:
         """Inertial (x, y) (..., n_elem + 1, 2) of the nodes for hub angles psi (...) and dofs q (..., n)."""
@@ -172,8 +184,7 @@ class Renderer:
             self.tip_trace.set_data(tips[:, 0], tips[:, 1])
         else:
             self.tip_trace.set_data([], [])
-        self.text.set_text(f"t = {t:6.2f} s\nψ  = {psi:+.4f} rad\nψ* = {target:+.4f} rad\n"
-                           f"α  = {alpha:+.3f} rad")
+        self.text.set_text(f"t = {t:6.2f} s\nψ  = {psi:+.4f} rad\nψ* = {target:+.4f} rad\nα  = {alpha:+.3f} rad")
 
     def frame(self, trace: Sequence[dict]) -> np.ndarray:
         """RGB image (H, W, 3) uint8 of the last state of `trace`, with the tip path of all its states."""
@@ -198,9 +209,12 @@ class Renderer:
         backend = matplotlib.get_backend().lower()
         if backend in _NON_INTERACTIVE or "inline" in backend:
             if not self._warned:
-                warnings.warn(f"render_mode='human': matplotlib backend {backend!r} cannot open a window; "
-                              "nothing is shown (use render_mode='rgb_array' or an interactive backend)",
-                              RuntimeWarning, stacklevel=2)
+                warnings.warn(
+                    f"render_mode='human': matplotlib backend {backend!r} cannot open a window; "
+                    "nothing is shown (use render_mode='rgb_array' or an interactive backend)",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
                 self._warned = True
             return
         if self._window is None or not plt.fignum_exists(self._window[0].number):
@@ -223,8 +237,10 @@ class Renderer:
             raise ValueError(f"animation path {str(path)!r}: unknown suffix {path.suffix!r}; use .gif or .mp4")
         exe = _ffmpeg() if suffix == ".mp4" else None
         if suffix == ".mp4" and exe is None:
-            raise RuntimeError(f"cannot write {path}: .mp4 needs ffmpeg, and there is none on PATH nor from the "
-                               "imageio-ffmpeg package; pip install 'rotbeam_env[video]', install ffmpeg, or save a .gif")
+            raise RuntimeError(
+                f"cannot write {path}: .mp4 needs ffmpeg, and there is none on PATH nor from the "
+                "imageio-ffmpeg package; pip install 'rotbeam_env[video]', install ffmpeg, or save a .gif"
+            )
         if not trace:
             raise ValueError("save(): the trace is empty (reset the environment first)")
         with atomic_path(path, suffix=suffix) as tmp:

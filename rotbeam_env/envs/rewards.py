@@ -24,6 +24,7 @@ remaining intervals, and adds the final-state term with them at the episode's en
 increases along a trajectory (the reachable set from a later state lies inside the one from an
 earlier state), so diverging later instead of now does not pay either.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -51,8 +52,9 @@ def effort(action: np.ndarray) -> np.ndarray:
     return action**2
 
 
-def reward(w: RewardConfig, dt_over_T: float, *, tip_v, angle_error, rate_, action, after, diverged,
-           last=None) -> np.ndarray:
+def reward(
+    w: RewardConfig, dt_over_T: float, *, tip_v, angle_error, rate_, action, after, diverged, last=None
+) -> np.ndarray:
     """The weighted sum above; every signal scaled, shape (B,); `last`: the episode's last interval."""
     cost = w.vibration * vibration(tip_v)
     if w.position:  # (terms of zero weight are skipped: every signal here is finite)
@@ -70,9 +72,20 @@ def reward(w: RewardConfig, dt_over_T: float, *, tip_v, angle_error, rate_, acti
     return r
 
 
-def termination_bound(w: RewardConfig, dt_over_T: float, *, dt: float, steps_left: np.ndarray, t: np.ndarray,
-                      T0: np.ndarray, angle_error: np.ndarray, rate_: np.ndarray, accel: float,
-                      vibration_max: float, after_pad: float = 1e-9) -> np.ndarray:
+def termination_bound(
+    w: RewardConfig,
+    dt_over_T: float,
+    *,
+    dt: float,
+    steps_left: np.ndarray,
+    t: np.ndarray,
+    T0: np.ndarray,
+    angle_error: np.ndarray,
+    rate_: np.ndarray,
+    accel: float,
+    vibration_max: float,
+    after_pad: float = 1e-9,
+) -> np.ndarray:
     """Upper bound on the cost a diverged episode would still have accrued (module docstring), (B,).
 
     `steps_left` (B,) control intervals that were left after the one that diverged; `t` (B,) [s] the

@@ -1,4 +1,5 @@
 """Natively vectorised environment: N beams stepped in one batched integrator call (a VectorEnv)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -28,9 +29,15 @@ class RotbeamVectorEnv(VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, config: EnvConfig | str | Path | dict | None = None,
-                 max_episode_steps: int | None = None, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-                 render_mode: str | None = None, preset: str = "slew_flexible"):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        config: EnvConfig | str | Path | dict | None = None,
+        max_episode_steps: int | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        preset: str = "slew_flexible",
+    ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} is not admissible: must be an integer >= 1")
         try:  # the enum, its value ("NextStep") or the snake-case name ("next_step")
@@ -38,8 +45,10 @@ class RotbeamVectorEnv(VectorEnv):
             mode = names.get(str(autoreset_mode).lower(), None) if isinstance(autoreset_mode, str) else None
             mode = mode or AutoresetMode(autoreset_mode)
         except ValueError:
-            raise ValueError(f"autoreset_mode = {autoreset_mode!r} is not admissible: must be one of "
-                             f"{[m.value for m in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)]}") from None
+            raise ValueError(
+                f"autoreset_mode = {autoreset_mode!r} is not admissible: must be one of "
+                f"{[m.value for m in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)]}"
+            ) from None
         if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode = {mode.value!r} is not supported: use next_step or same_step")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -155,8 +164,14 @@ class RotbeamVectorEnv(VectorEnv):
         c = self.core
         frames = []
         for j in range(self.num_envs):
-            state = {"t": float(c.t[j]), "psi": float(c.plant.psi[j]), "target": float(c.target[j]),
-                     "q": c.plant.q()[j].copy(), "T0": float(c.T0[j]), "alpha": float(c.params["beam.clamp_angle"][j])}
+            state = {
+                "t": float(c.t[j]),
+                "psi": float(c.plant.psi[j]),
+                "target": float(c.target[j]),
+                "q": c.plant.q()[j].copy(),
+                "T0": float(c.T0[j]),
+                "alpha": float(c.params["beam.clamp_angle"][j]),
+            }
             frames.append(self._renderer.frame([state]))
         return tuple(frames)
 

@@ -3,6 +3,7 @@
 Global dofs are ordered node by node, (u, v, theta) per node: node i holds 3i, 3i+1, 3i+2.
 Element e couples nodes e and e+1, i.e. the six consecutive global dofs 3e ... 3e+5.
 """
+
 from __future__ import annotations
 
 import numpy as np

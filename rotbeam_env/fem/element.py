@@ -5,6 +5,7 @@ The mesh is uniform, so one set of element arrays serves every element; only the
 vectors depend on the element's global abscissa x_e (docs/model.md).
 Shapes: a leading axis S (size 1, or the batch size when the section varies per sample).
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple

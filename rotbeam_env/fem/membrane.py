@@ -22,6 +22,7 @@ correction dU and its derivatives, added by `model` to those of the pointwise de
 Shapes: s (B, 4, P) strains at the P = n_e n_q points (element-major), w (P,) point weights, EA
 (S, 1) with S = 1 or B.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -17,6 +17,7 @@ These terms are all linear in q: the strain energy (every strain model) does not
 Its rotation enters as the beam's sections do (moderate rotation): -psi'^2 M q softens theta_tip by
 psi'^2 J_p, the linearised rigid rotation's term.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -33,11 +34,13 @@ def admissible(mass, inertia) -> tuple[np.ndarray, np.ndarray]:
         try:
             x = np.atleast_1d(np.asarray(value, dtype=float))
         except (TypeError, ValueError):
-            raise ValueError(f"{key} = {value!r} is not admissible: must be a finite number >= 0 or an array (B,) "
-                             "of them") from None
+            raise ValueError(
+                f"{key} = {value!r} is not admissible: must be a finite number >= 0 or an array (B,) of them"
+            ) from None
         if x.ndim != 1 or isinstance(value, bool):
-            raise ValueError(f"{key} = {value!r} is not admissible: must be a finite number >= 0 or an array (B,) "
-                             "of them")
+            raise ValueError(
+                f"{key} = {value!r} is not admissible: must be a finite number >= 0 or an array (B,) of them"
+            )
         bad = ~(np.isfinite(x) & (x >= 0.0))
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
@@ -71,8 +74,9 @@ def add_to_matrices(M: np.ndarray, G: np.ndarray, n_elem: int, mass: np.ndarray,
     return M, G
 
 
-def add_to_loads(loads: element.LoadBasis, n_elem: int, length: float, mass: np.ndarray,
-                 inertia: np.ndarray) -> element.LoadBasis:
+def add_to_loads(
+    loads: element.LoadBasis, n_elem: int, length: float, mass: np.ndarray, inertia: np.ndarray
+) -> element.LoadBasis:
     """The global load basis (each (S, N)) with the body's point terms (see the module docstring)."""
     iu, iv, it = tip_dofs(n_elem)
     mX, mU, mV, mVX, iT = (np.array(a, float) for a in loads)

@@ -11,6 +11,7 @@ The quadratic part lives in the linear stiffness K; here only e3 (+ e4) enter, g
 non-linear internal force and its consistent tangent. `Constants` entries broadcast against
 s[..., 0]; GA = GI = 0 encodes the Euler-Bernoulli limit (shear strain constrained away).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

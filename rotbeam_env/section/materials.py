@@ -76,13 +76,16 @@ class Ply:
         ok = self.nu12 < bound
         if not np.all(ok):
             if np.ndim(ok) == 0:
-                raise ValueError(f"ply.nu12 = {self.nu12} is not admissible: must satisfy 0 < nu12 < sqrt(E1/E2) = "
-                                 f"{float(bound):.6g}")
+                raise ValueError(
+                    f"ply.nu12 = {self.nu12} is not admissible: must satisfy 0 < nu12 < sqrt(E1/E2) = "
+                    f"{float(bound):.6g}"
+                )
             # fields may be arrays (a batch of plies, one per sample): name the first bad one
             nu, b = (np.ravel(x) for x in np.broadcast_arrays(self.nu12, bound))
             i = int(np.flatnonzero(~np.ravel(ok))[0])
-            raise ValueError(f"ply.nu12 = {nu[i]} (sample {i}) is not admissible: must satisfy 0 < nu12 < "
-                             f"sqrt(E1/E2) = {b[i]:.6g}")
+            raise ValueError(
+                f"ply.nu12 = {nu[i]} (sample {i}) is not admissible: must satisfy 0 < nu12 < sqrt(E1/E2) = {b[i]:.6g}"
+            )
 
     @property
     def nu21(self) -> float:

@@ -4,6 +4,7 @@ out_dir/manifest.json holds {"hash", "spec"}; out_dir/chunks/chunk_{i:05d}.npz h
 (t, tip_v, params and the per-sample SCALARS), each file written atomically. A rerun is allowed only
 with an identical spec, and a chunk file is used only if it belongs to the run (shapes, times, samples).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -54,7 +55,9 @@ def differences(old, new, prefix: str = "") -> list[str]:
         for k in sorted(set(old) | set(new), key=str):
             key = f"{prefix}.{k}" if prefix else str(k)
             if k not in old or k not in new:
-                out.append(f"{key} ({'absent' if k not in old else old[k]!r} -> {'absent' if k not in new else new[k]!r})")
+                out.append(
+                    f"{key} ({'absent' if k not in old else old[k]!r} -> {'absent' if k not in new else new[k]!r})"
+                )
             else:
                 out.extend(differences(old[k], new[k], key))
         return out
@@ -73,16 +76,22 @@ def load_chunk(path: Path, n: int, K: int, t: np.ndarray, params: np.ndarray) ->
         with np.load(path, allow_pickle=False) as z:
             data = {k: np.array(z[k]) for k in ("t", "tip_v", "params", *SCALARS)}
     except Exception as exc:  # noqa: BLE001  (zip, pickle, key and OS errors all mean a bad file)
-        raise ValueError(f"chunk file {str(path)!r} is corrupted or unreadable ({type(exc).__name__}: {exc}); "
-                         "delete it to have the chunk simulated again") from None
+        raise ValueError(
+            f"chunk file {str(path)!r} is corrupted or unreadable ({type(exc).__name__}: {exc}); "
+            "delete it to have the chunk simulated again"
+        ) from None
     expect = {"t": (K,), "tip_v": (n, K), "params": params.shape, **{k: (n,) for k in SCALARS}}
     for k, shape in expect.items():
         if data[k].shape != shape:
-            raise ValueError(f"chunk file {str(path)!r} is corrupted: {k} has shape {data[k].shape}, expected {shape}; "
-                             "delete it to have the chunk simulated again")
+            raise ValueError(
+                f"chunk file {str(path)!r} is corrupted: {k} has shape {data[k].shape}, expected {shape}; "
+                "delete it to have the chunk simulated again"
+            )
     if not (np.array_equal(data["t"], t) and np.array_equal(data["params"], params)):
-        raise ValueError(f"chunk file {str(path)!r} does not belong to this run (its output times or drawn "
-                         "parameters differ); delete it to have the chunk simulated again")
+        raise ValueError(
+            f"chunk file {str(path)!r} does not belong to this run (its output times or drawn "
+            "parameters differ); delete it to have the chunk simulated again"
+        )
     return data
 
 
@@ -97,12 +106,16 @@ def check_manifest(out: Path, spec: dict, digest: str) -> None:
     try:
         old = json.loads(manifest.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"manifest {str(manifest)!r} is unreadable ({exc}); remove {str(out)!r} "
-                         "or use another out_dir") from None
+        raise ValueError(
+            f"manifest {str(manifest)!r} is unreadable ({exc}); remove {str(out)!r} or use another out_dir"
+        ) from None
     if not isinstance(old, dict) or old.get("hash") != digest or old.get("spec") != spec:
         diff = differences(old.get("spec", {}) if isinstance(old, dict) else {}, spec) or ["hash"]
-        raise ValueError(f"out_dir {str(out)!r} holds a different run (manifest {str(manifest)!r}); differs in: "
-                         + "; ".join(diff) + ". Results are never mixed: use another out_dir or delete it")
+        raise ValueError(
+            f"out_dir {str(out)!r} holds a different run (manifest {str(manifest)!r}); differs in: "
+            + "; ".join(diff)
+            + ". Results are never mixed: use another out_dir or delete it"
+        )
 
 
 def write_chunk(out_dir: Path, i: int, data: dict) -> None:

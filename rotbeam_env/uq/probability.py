@@ -70,8 +70,10 @@ class RandomVariable:
         if law not in LAWS:
             raise ValueError(f"{name} law = {law!r} is not admissible: valid laws are {', '.join(LAWS)}")
         if law != paper_law:
-            raise ValueError(f"{name} law = {law!r} is not admissible: the maximum-entropy law of {name} "
-                             f"({VARIABLES[name][0]}) is {paper_law!r}")
+            raise ValueError(
+                f"{name} law = {law!r} is not admissible: the maximum-entropy law of {name} "
+                f"({VARIABLES[name][0]}) is {paper_law!r}"
+            )
         mean = _check_mean(name, self.mean)
         delta = _as_float(name, "dispersion", self.delta)
         if law == "gamma":

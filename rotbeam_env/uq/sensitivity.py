@@ -9,6 +9,7 @@ history; `one_at_a_time` is the cheap complement (each variable alone, the other
 Confidence intervals ("S1_conf", "ST_conf") are SALib's: HALF-widths of the bootstrap interval
 of level `conf` (S1 +- S1_conf), from `n_boot` resamples of the design's base rows.
 """
+
 from __future__ import annotations
 
 import math
@@ -77,7 +78,9 @@ def sobol_indices(
     else:
         b = np.asarray(bounds_or_ppf, dtype=float)
         if b.shape != (d, 2) or not np.all(np.isfinite(b)) or not np.all(b[:, 1] > b[:, 0]):
-            raise ValueError(f"bounds = {bounds_or_ppf!r} is not admissible: needs finite (low < high) for each of {d} variables")
+            raise ValueError(
+                f"bounds = {bounds_or_ppf!r} is not admissible: needs finite (low < high) for each of {d} variables"
+            )
         transform = lambda u: b[:, 0] + u * (b[:, 1] - b[:, 0])  # noqa: E731
 
     problem = {"num_vars": d, "names": names, "bounds": [[0.0, 1.0]] * d}
@@ -101,10 +104,24 @@ def sobol_indices(
         if not np.all(np.isfinite(y)) or np.ptp(y) == 0.0:
             out[q] = {v: {"S1": math.nan, "S1_conf": math.nan, "ST": math.nan, "ST_conf": math.nan} for v in names}
             continue
-        res = sobol_analyze.analyze(problem, y, calc_second_order=False, num_resamples=int(n_boot),
-                                    conf_level=float(conf), print_to_console=False, seed=_analyze_seed(rng_seed))
-        out[q] = {v: {"S1": float(res["S1"][j]), "S1_conf": float(res["S1_conf"][j]),
-                      "ST": float(res["ST"][j]), "ST_conf": float(res["ST_conf"][j])} for j, v in enumerate(names)}
+        res = sobol_analyze.analyze(
+            problem,
+            y,
+            calc_second_order=False,
+            num_resamples=int(n_boot),
+            conf_level=float(conf),
+            print_to_console=False,
+            seed=_analyze_seed(rng_seed),
+        )
+        out[q] = {
+            v: {
+                "S1": float(res["S1"][j]),
+                "S1_conf": float(res["S1_conf"][j]),
+                "ST": float(res["ST"][j]),
+                "ST_conf": float(res["ST_conf"][j]),
+            }
+            for j, v in enumerate(names)
+        }
     return (out, X, Y) if return_samples else out
 
 
@@ -112,7 +129,9 @@ def _spec(name_or_file) -> StudySpec:
     return name_or_file if isinstance(name_or_file, StudySpec) else load_study(name_or_file)
 
 
-def _simulate_params(spec: StudySpec, config, model, names, params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _simulate_params(
+    spec: StudySpec, config, model, names, params: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Simulate every row of params (n, len(names)) in chunks of CHUNK; -> t (K,), tip_v (n, K), end of manoeuvre (n,)."""
     n = params.shape[0]
     sim_args, law_args = simulator_arguments(config, model, spec.law, spec.law_params, names, params)
@@ -121,8 +140,17 @@ def _simulate_params(spec: StudySpec, config, model, names, params: np.ndarray) 
     parts, t = [], None
     for a in range(0, n, CHUNK):
         idx = np.arange(a, min(a + CHUNK, n))
-        sim = simulate(config, law_all.take(idx), spec.t_end, spec.dt_out, k_v=sim_args["k_v"][idx],
-                       k_theta=sim_args["k_theta"][idx], alpha=sim_args["alpha"][idx], model=model, progress=False)
+        sim = simulate(
+            config,
+            law_all.take(idx),
+            spec.t_end,
+            spec.dt_out,
+            k_v=sim_args["k_v"][idx],
+            k_theta=sim_args["k_theta"][idx],
+            alpha=sim_args["alpha"][idx],
+            model=model,
+            progress=False,
+        )
         t = np.asarray(sim.t, float)
         parts.append(np.ascontiguousarray(sim.tip_v.T, dtype=float))
         del sim
@@ -147,8 +175,9 @@ def tip_quantities(t: np.ndarray, tip_v: np.ndarray, t_man: np.ndarray) -> np.nd
     return np.column_stack([peak, rms, tip_v[:, -1]])
 
 
-def study_sensitivity(name_or_file: str | Path | StudySpec, *, n_base: int = 128, seed: int = 0,
-                      n_boot: int = 200, conf: float = 0.95) -> dict:
+def study_sensitivity(
+    name_or_file: str | Path | StudySpec, *, n_base: int = 128, seed: int = 0, n_boot: int = 200, conf: float = 0.95
+) -> dict:
     """Sobol' indices of QOIS with respect to a study's random variables (named V1..V6).
 
     The study's probability model maps the Sobol' design (inverse CDFs, Eqs. 33-34); the
@@ -171,9 +200,16 @@ def study_sensitivity(name_or_file: str | Path | StudySpec, *, n_base: int = 128
         return tip_quantities(t, tip_v, t_man)
 
     idx = sobol_indices(func, names, prob.from_unit, int(n_base), int(seed), n_boot=n_boot, conf=conf, qoi_names=QOIS)
-    return {"indices": idx, "n_evaluations": int(n_base) * (len(names) + 2), "n_failed": info["n_failed"],
-            "wall_s": time.perf_counter() - start, "study": spec.name, "n_base": int(n_base), "seed": int(seed),
-            "variables": list(names)}
+    return {
+        "indices": idx,
+        "n_evaluations": int(n_base) * (len(names) + 2),
+        "n_failed": info["n_failed"],
+        "wall_s": time.perf_counter() - start,
+        "study": spec.name,
+        "n_base": int(n_base),
+        "seed": int(seed),
+        "variables": list(names),
+    }
 
 
 def one_at_a_time(name_or_file: str | Path | StudySpec, *, samples: int = 100, seed: int = 0) -> dict:
@@ -191,8 +227,18 @@ def one_at_a_time(name_or_file: str | Path | StudySpec, *, samples: int = 100, s
     out = {}
     for i, rv in enumerate(prob.random):
         single = ProbabilityModel(random=(rv,), fixed={k: v for k, v in means.items() if k != rv.name})
-        res = run_monte_carlo(config, spec.law, spec.law_params, single, n_samples=int(samples), seed=int(seed) + i,
-                              t_end=spec.t_end, dt_out=spec.dt_out, method="mc", options=RunOptions(chunk_size=CHUNK))
+        res = run_monte_carlo(
+            config,
+            spec.law,
+            spec.law_params,
+            single,
+            n_samples=int(samples),
+            seed=int(seed) + i,
+            t_end=spec.t_end,
+            dt_out=spec.dt_out,
+            method="mc",
+            options=RunOptions(chunk_size=CHUNK),
+        )
         low, high = res.band(spec.level)
         out[rv.name] = {"std_mean": float(np.mean(res.std())), "band_width_mean": float(np.mean(high - low))}
     return out

@@ -60,5 +60,7 @@ def convergence(q_norm2_integral) -> np.ndarray:
     if e.ndim != 1:
         raise ValueError(f"q_norm2_integral shape = {e.shape} is not admissible: needs (N,)")
     if np.any(e < 0):
-        raise ValueError(f"q_norm2_integral min = {float(e.min())!r} is not admissible: integrals of ||Q||^2 must be >= 0")
+        raise ValueError(
+            f"q_norm2_integral min = {float(e.min())!r} is not admissible: integrals of ||Q||^2 must be >= 0"
+        )
     return np.sqrt(np.cumsum(e) / np.arange(1, e.size + 1))

@@ -5,6 +5,7 @@ sample count, the seed, the band level and the random variables V1..V6 with thei
 dispersions (Eqs. 33-34). `run_study` writes a results folder: data.npz, metadata.json,
 bands.png and convergence.png; `report` re-plots from the saved data without simulating.
 """
+
 from __future__ import annotations
 
 import json
@@ -25,8 +26,21 @@ from rotbeam_env.uq.montecarlo import RunOptions, run_monte_carlo
 from rotbeam_env.uq.probability import ProbabilityModel, RandomVariable
 
 STUDIES_DIR = config_path("studies")
-_KEYS = {"name", "description", "config", "law", "law_params", "t_end", "dt_out", "samples", "seed", "level",
-         "method", "variables", "detail"}
+_KEYS = {
+    "name",
+    "description",
+    "config",
+    "law",
+    "law_params",
+    "t_end",
+    "dt_out",
+    "samples",
+    "seed",
+    "level",
+    "method",
+    "variables",
+    "detail",
+}
 
 
 @dataclass(frozen=True)
@@ -79,11 +93,19 @@ def load_study(name_or_file: str | Path) -> StudySpec:
         raise ConfigError(f"study file {path}: unknown key(s) {sorted(unknown)}; valid keys: {sorted(_KEYS)}")
     try:
         spec = StudySpec(
-            name=str(raw.get("name", path.stem)), description=str(raw.get("description", "")),
-            config=str(raw.get("config", "../paper.yaml")), law=str(raw["law"]), law_params=dict(raw.get("law_params") or {}),
-            t_end=float(raw["t_end"]), dt_out=float(raw.get("dt_out", 1e-3)), samples=int(raw.get("samples", 400)),
-            seed=int(raw.get("seed", 0)), level=float(raw.get("level", 0.98)), method=str(raw.get("method", "mc")),
-            variables=dict(raw.get("variables") or {}), source=str(path),
+            name=str(raw.get("name", path.stem)),
+            description=str(raw.get("description", "")),
+            config=str(raw.get("config", "../paper.yaml")),
+            law=str(raw["law"]),
+            law_params=dict(raw.get("law_params") or {}),
+            t_end=float(raw["t_end"]),
+            dt_out=float(raw.get("dt_out", 1e-3)),
+            samples=int(raw.get("samples", 400)),
+            seed=int(raw.get("seed", 0)),
+            level=float(raw.get("level", 0.98)),
+            method=str(raw.get("method", "mc")),
+            variables=dict(raw.get("variables") or {}),
+            source=str(path),
             detail=[float(x) for x in raw["detail"]] if raw.get("detail") is not None else None,
         )
     except KeyError as err:
@@ -93,7 +115,9 @@ def load_study(name_or_file: str | Path) -> StudySpec:
     if not 0.0 < spec.level < 1.0:
         raise ConfigError(f"study file {path}: level = {spec.level} is not admissible: must be in (0, 1)")
     if spec.detail is not None and not (len(spec.detail) == 2 and 0 <= spec.detail[0] < spec.detail[1] <= spec.t_end):
-        raise ConfigError(f"study file {path}: detail = {spec.detail} is not admissible: must be [t0, t1] with 0 <= t0 < t1 <= t_end")
+        raise ConfigError(
+            f"study file {path}: detail = {spec.detail} is not admissible: must be [t0, t1] with 0 <= t0 < t1 <= t_end"
+        )
     return spec
 
 
@@ -116,8 +140,16 @@ def probability_model(spec: StudySpec, k_auto: float) -> ProbabilityModel:
     return ProbabilityModel(random=tuple(rvs))
 
 
-def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None = None, out_dir: str | Path,
-              overwrite: bool = False, progress=None, scheduler=None) -> dict:
+def run_study(
+    spec: StudySpec,
+    *,
+    samples: int | None = None,
+    seed: int | None = None,
+    out_dir: str | Path,
+    overwrite: bool = False,
+    progress=None,
+    scheduler=None,
+) -> dict:
     """Run the study and write its results folder; returns the metadata written.
 
     `scheduler`: address of a dask.distributed scheduler to run the chunks on (identical results)."""
@@ -129,8 +161,10 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
     if meta_path.exists() and not overwrite:
         old = json.loads(meta_path.read_text())
         if {k: old.get(k) for k in identity} != identity:
-            raise ConfigError(f"output folder {out} holds the results of another study ({old.get('study')}, "
-                              f"{old.get('samples')} samples, seed {old.get('seed')}); pass --overwrite or another --out")
+            raise ConfigError(
+                f"output folder {out} holds the results of another study ({old.get('study')}, "
+                f"{old.get('samples')} samples, seed {old.get('seed')}); pass --overwrite or another --out"
+            )
     out.mkdir(parents=True, exist_ok=True)
     config = load_config(_config_path(spec))
     model = model_from_config(config)
@@ -141,9 +175,18 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
         import shutil
 
         shutil.rmtree(ckpt)
-    res = run_monte_carlo(config, spec.law, spec.law_params, prob, n_samples=n, seed=s, t_end=spec.t_end,
-                          dt_out=spec.dt_out, method=spec.method,
-                          options=RunOptions(chunk_size=200, out_dir=ckpt, progress=progress, scheduler=scheduler))
+    res = run_monte_carlo(
+        config,
+        spec.law,
+        spec.law_params,
+        prob,
+        n_samples=n,
+        seed=s,
+        t_end=spec.t_end,
+        dt_out=spec.dt_out,
+        method=spec.method,
+        options=RunOptions(chunk_size=200, out_dir=ckpt, progress=progress, scheduler=scheduler),
+    )
     from rotbeam_env.laws import make_law
 
     det = simulate(config, make_law(spec.law, **spec.law_params), spec.t_end, spec.dt_out, model=model, progress=False)
@@ -153,17 +196,39 @@ def run_study(spec: StudySpec, *, samples: int | None = None, seed: int | None =
     ok = ~res.failed
     conv_tip = statistics.convergence(statistics.norm2_integral(res.t, res.tip_v[ok]))
     detail = np.array(spec.detail if spec.detail is not None else [np.nan, np.nan], float)
-    data = dict(detail=detail, t=res.t, mean=res.mean(), std=res.std(), low=low, high=high, mean_model=det.tip_v[:, 0],
-                convergence=conv, convergence_tip=conv_tip, params=res.params, names=np.array(res.names), failed=res.failed,
-                peak_tip_v=res.peak_tip_v, q_norm2_integral=res.q_norm2_integral, level=spec.level)
+    data = dict(
+        detail=detail,
+        t=res.t,
+        mean=res.mean(),
+        std=res.std(),
+        low=low,
+        high=high,
+        mean_model=det.tip_v[:, 0],
+        convergence=conv,
+        convergence_tip=conv_tip,
+        params=res.params,
+        names=np.array(res.names),
+        failed=res.failed,
+        peak_tip_v=res.peak_tip_v,
+        q_norm2_integral=res.q_norm2_integral,
+        level=spec.level,
+    )
     atomic_write(out / "data.npz", lambda f: np.savez(f, **data))
     import scipy
 
-    meta = {**identity, "config": config.to_dict(), "wall_s": time.perf_counter() - start, "failures": res.n_failed,
-            "chunks_loaded": res.chunks_loaded, "chunks_simulated": res.chunks_simulated,
-            "springs_auto": model.k_auto, "k_v_mean_model": springs(config, model)[0],
-            "versions": {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__},
-            "convergence_final": float(conv[-1]), "convergence_change_last_half": float(abs(conv[-1] / conv[len(conv) // 2] - 1))}
+    meta = {
+        **identity,
+        "config": config.to_dict(),
+        "wall_s": time.perf_counter() - start,
+        "failures": res.n_failed,
+        "chunks_loaded": res.chunks_loaded,
+        "chunks_simulated": res.chunks_simulated,
+        "springs_auto": model.k_auto,
+        "k_v_mean_model": springs(config, model)[0],
+        "versions": {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__},
+        "convergence_final": float(conv[-1]),
+        "convergence_change_last_half": float(abs(conv[-1] / conv[len(conv) // 2] - 1)),
+    }
     atomic_write(meta_path, lambda f: f.write(json.dumps(meta, indent=1, default=float).encode()))
     report(out)
     return meta
@@ -186,5 +251,7 @@ def report(out_dir: str | Path) -> list[Path]:
     if "detail" in data and np.all(np.isfinite(data["detail"])):
         paths.append(out / "bands_detail.png")
         window = tuple(data["detail"])
-        atomic_write(paths[2], lambda f: study_bands(data, f"{title} (detail)", window=window).savefig(f, dpi=120, format="png"))
+        atomic_write(
+            paths[2], lambda f: study_bands(data, f"{title} (detail)", window=window).savefig(f, dpi=120, format="png")
+        )
     return paths
