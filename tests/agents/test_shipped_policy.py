@@ -11,7 +11,7 @@ pytest.importorskip("stable_baselines3")
 
 from rotbeam_env.evaluate import evaluate  # noqa: E402
 
-SHIPPED = Path(__file__).resolve().parent.parent / "agents" / "trained_policies" / "slew_flexible_ppo"
+SHIPPED = Path(__file__).resolve().parents[2] / "agents" / "trained_policies" / "slew_flexible_ppo"
 ENV = "rotbeam_env/SlewFlexible-v0"
 
 
