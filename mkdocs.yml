@@ -45,6 +45,7 @@ plugins:
 nav:
   - Home: index.md
   - Model: model.md
+  - Large motion: large_motion.md
   - Tip payload: payload.md
   - Integrator: integrator.md
   - Environments: environments.md

@@ -8,9 +8,13 @@ t_s = 15 s, 20 s in all. Prints, per mesh (10, 20, 40 elements):
     proportional damping, against Radau on the same damped beam at 10 elements, and its wall time;
   * the `full` moderate-rotation energy at the same mesh, for contrast;
   * the validity record (largest element strain and chord-relative rotation).
+First, a static check of the same element at large deflection: the tip of a cantilever under a dead
+transverse tip load P L^2 / EI = 1 (30 % of L) against the elastica (Bisshopp & Drucker 1945), for
+both energies (EA L^2 / EI = 1e7, about Kane's beam's 2e5 times 50).
 Radau at 40 elements takes several minutes. Run:
     ROTBEAM_KERNEL=numpy python benchmarks/kane.py [--elements 10 20 40] [--skip-full]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,8 +27,10 @@ import numpy as np
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
 from rotbeam_env.fem import corotational
+from rotbeam_env.fem.model import build_model, internal_force, stiffness, tangent
 from rotbeam_env.laws import make_law
 from rotbeam_env.reference import radau
+from rotbeam_env.section.constants import direct_section
 
 KANE = Path(__file__).resolve().parents[1] / "configs" / "kane.yaml"
 LAW = {"omega_s": 6.0, "t_s": 15.0}
@@ -34,6 +40,47 @@ T_END, DT_OUT = 20.0, 0.01
 def peak(v: np.ndarray, t: np.ndarray) -> tuple[float, float]:
     i = int(np.nanargmin(v))  # the beam lags the accelerating hub: the peak is the most negative v
     return float(v[i]), float(t[i])
+
+
+def elastica_tip(a: float) -> tuple[float, float]:
+    """Tip (u/L, v/L) of the inextensible elastica under a dead transverse tip load, a = P L^2 / EI (shooting)."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    def shoot(k0):
+        rhs = lambda s, y: [y[1], -a * np.cos(y[0]), np.cos(y[0]), np.sin(y[0])]  # noqa: E731
+        return solve_ivp(rhs, (0.0, 1.0), [0.0, k0, 0.0, 0.0], rtol=1e-12, atol=1e-14).y[:, -1]
+
+    y = shoot(brentq(lambda k: shoot(k)[1], 0.0, a, xtol=1e-15))
+    return y[2] - 1.0, y[3]
+
+
+def static_tip(n: int, strain: str, a: float = 1.0) -> tuple[float, float, int]:
+    """FE tip (u/L, v/L) of the unit cantilever (EI = 1) under the tip load a, by Newton with 20 load steps;
+    and the largest Newton iteration count of a load step (40: not converged)."""
+    model = build_model(
+        sections=direct_section(EA=1e7, EI=1.0, GAs=np.inf, rhoA=1.0, rhoI=0.0),
+        length=1.0,
+        hub_radius=0.0,
+        n_elem=n,
+        rigid_hub=True,
+        strain=strain,
+    )
+    K = stiffness(model, 0.0, 0.0)
+    p = np.zeros((1, model.n))
+    p[0, model.tip_v] = a
+    q, worst = np.zeros_like(p), 0
+    for lam in np.linspace(0.0, 1.0, 21)[1:]:
+        iterations = 0
+        while iterations < 40:
+            R = np.einsum("bij,bj->bi", K, q) + internal_force(model, q) - lam * p
+            dq = np.linalg.solve(K + tangent(model, q), R[..., None])[..., 0]
+            q = q - dq
+            iterations += 1
+            if np.abs(dq).max() <= 1e-10 * np.abs(q).max():
+                break
+        worst = max(worst, iterations)
+    return float(q[0, model.tip_u]), float(q[0, model.tip_v]), worst
 
 
 def run_radau(config):
@@ -60,14 +107,26 @@ def main() -> None:
     cfg = lambda n, *more: load_config(KANE, [f"beam.elements={n}", *more])  # noqa: E731
     zeta = load_config(KANE).damping.zeta
 
+    u_ex, v_ex = elastica_tip(1.0)
+    print(f"Static: cantilever, tip load P L^2/EI = 1; elastica tip u/L = {u_ex:.6f}, v/L = {v_ex:.6f}")
+    print(f"  {'elements':>8} {'strain':>13} {'u/L':>10} {'v/L':>10} {'|error|/L':>10} {'Newton its':>10}")
+    for strain in ("corotational", "full"):
+        for n in (5, 10, 20):
+            u, v, its = static_tip(n, strain)
+            print(
+                f"  {n:8d} {strain:>13} {u:10.6f} {v:10.6f} {np.hypot(u - u_ex, v - v_ex):10.2e} {its:10d}", flush=True
+            )
+
     print("Radau (rtol 1e-7), undamped co-rotational: Kane's problem")
-    print(f"  {'elements':>8} {'peak [m]':>12} {'at [s]':>7} {'order':>6} {'max strain':>11} {'max |t_i|':>10} {'wall [s]':>9}")
+    print(
+        f"  {'elements':>8} {'peak [m]':>12} {'at [s]':>7} {'order':>6} {'max strain':>11} {'max |t_i|':>10} {'wall [s]':>9}"
+    )
     peaks = []
     for n in args.elements:
         t, v, wall, strain, rot = run_radau(cfg(n, "damping.zeta=[0, 0]"))
         p, tp = peak(v, t)
         peaks.append(p)
-        order = (f"{np.log2(abs(peaks[-3] - peaks[-2]) / abs(peaks[-2] - peaks[-1])):6.2f}" if len(peaks) >= 3 else "")
+        order = f"{np.log2(abs(peaks[-3] - peaks[-2]) / abs(peaks[-2] - peaks[-1])):6.2f}" if len(peaks) >= 3 else ""
         print(f"  {n:8d} {p:12.7f} {tp:7.2f} {order:>6} {strain:11.2e} {rot:10.4f} {wall:9.1f}", flush=True)
     spread = (max(peaks) - min(peaks)) / abs(peaks[-1])
     print(f"  peaks within {100 * spread:.3f} % of each other")
@@ -89,8 +148,11 @@ def main() -> None:
         for n in args.elements[:2]:
             t, v, wall, failed = run_stepper(cfg(n, "model.strain=full"))
             p, tp = peak(v, t)
-            print(f"  {n:8d} {p:12.7f} {tp:7.2f} {'':>20} {wall:9.1f} {failed!s:>7}  "
-                  f"({100 * (p / peaks[-1] - 1):+.1f} % against the finest co-rotational peak)", flush=True)
+            print(
+                f"  {n:8d} {p:12.7f} {tp:7.2f} {'':>20} {wall:9.1f} {failed!s:>7}  "
+                f"({100 * (p / peaks[-1] - 1):+.1f} % against the finest co-rotational peak)",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ beam:
   clamp_angle: 0.0     # alpha [rad]
   elements: 20         # number of finite elements [-]
 section:
-  type: direct         # section constants J_ij given directly (physics.md §3)
+  type: direct         # section constants J_ij given directly (docs/model.md)
   EA: 2.8e+7           # J11E [N]
   EI: 1.4e+4           # J22E [N m^2]
   GAs: .inf            # J11G [N]; inf = Euler-Bernoulli limit (no shear deformation)
@@ -18,10 +18,15 @@ hub:
   k_v: rigid           # [N/m]: dof v(0) removed
   k_theta: rigid       # [N m/rad]: dof theta(0) removed
 damping:
-  zeta: [0.0, 0.0]     # undamped [-]
+  # Kane's beam is undamped. This trace of stiffness-proportional damping (eta1 ~ 3e-7 1/s, eta2 =
+  # 8.4e-6 s: 0.0016 % and 0.01 % on modes 1, 2, 0.3 % on the first axial mode, 7-14 % on the
+  # stiffest modes of 10-20 elements) keeps their undamped ringing from aliasing into bending in the
+  # 10 ms step. It moves the peak tip lag by 3e-4 (Radau, 10 elements). Undamped, [0, 0], run
+  # `rotbeam_env.reference.radau` or a 2 ms step at 10 elements (docs/large_motion.md)
+  zeta: [1.6e-5, 1.0e-4]  # [-]
 model:
   nonlinear: true      # geometrically non-linear strain energy
-  strain: full         # full (cubic + quartic terms) or cubic
+  strain: corotational # corotational (geometrically exact in the plane: docs/large_motion.md), full or cubic
   membrane: point      # point or average (the element-mean membrane strain, against membrane locking)
 integrator:
   dt: auto             # time step [s]: auto or a number > 0

@@ -18,6 +18,7 @@ is integrated piecewise between its breakpoints, with a restart at each one (psi
 and evaluated from the left at the end of each piece. It is slow (dense Jacobians, tight
 tolerances): use short windows and coarse meshes.
 """
+
 from __future__ import annotations
 
 import time
@@ -31,8 +32,21 @@ from rotbeam_env.fem.model import centrifugal_load, internal_force, spin_mass, s
 from rotbeam_env.simulate import model_from_config, springs
 
 
-def radau(config, law, t_end: float, t_eval, *, k_v=None, k_theta=None, alpha=None,
-          rtol: float = 1e-8, atol_q: float = 1e-12, atol_v: float = 1e-9, q0=None, dq0=None) -> dict:
+def radau(
+    config,
+    law,
+    t_end: float,
+    t_eval,
+    *,
+    k_v=None,
+    k_theta=None,
+    alpha=None,
+    rtol: float = 1e-8,
+    atol_q: float = 1e-12,
+    atol_v: float = 1e-9,
+    q0=None,
+    dq0=None,
+) -> dict:
     """Integrate Eq. 28 from rest (W0 = 0), or from q0, dq0, over [0, t_end] [s] for one sample, by Radau.
 
     config: a `Config`; law: a hub law of batch size 1; t_eval: output instants [s] (K,), sorted,
@@ -105,15 +119,29 @@ def radau(config, law, t_end: float, t_eval, *, k_v=None, k_theta=None, alpha=No
         inside = (t_eval >= t_a) & (t_eval <= t_b) if first else (t_eval > t_a) & (t_eval <= t_b)
         te = t_eval[inside]
         extra = not (te.size and te[-1] == t_b)  # the end state is needed for the restart
-        sol = solve_ivp(rhs, (t_a, t_b), W, method="Radau", t_eval=np.append(te, t_b) if extra else te,
-                        jac=jac, rtol=rtol, atol=atol)
+        sol = solve_ivp(
+            rhs,
+            (t_a, t_b),
+            W,
+            method="Radau",
+            t_eval=np.append(te, t_b) if extra else te,
+            jac=jac,
+            rtol=rtol,
+            atol=atol,
+        )
         if not sol.success:
             raise RuntimeError(f"reference.radau failed on [{t_a}, {t_b}] s: {sol.message}")
-        Q[inside] = sol.y[:n, :te.size].T
-        dQ[inside] = sol.y[n:, :te.size].T
+        Q[inside] = sol.y[:n, : te.size].T
+        dQ[inside] = sol.y[n:, : te.size].T
         W = sol.y[:, -1]
         nfev += sol.nfev
     wall = time.perf_counter() - start
-    return {"t": t_eval, "tip_v": Q[:, model.tip_v], "tip_u": Q[:, model.tip_u], "q": Q, "dq": dQ, "nfev": nfev,
-            "wall_s": wall}
-
+    return {
+        "t": t_eval,
+        "tip_v": Q[:, model.tip_v],
+        "tip_u": Q[:, model.tip_u],
+        "q": Q,
+        "dq": dQ,
+        "nfev": nfev,
+        "wall_s": wall,
+    }

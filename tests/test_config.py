@@ -64,7 +64,9 @@ def test_kane_yaml():
     assert (c.beam.length, c.beam.hub_radius, c.beam.clamp_angle, c.beam.elements) == (10.0, 0.0, 0.0, 20)
     s = c.section
     assert (s.EA, s.EI, s.GAs, s.rhoA, s.rhoI, s.EI4, s.GI) == (2.8e7, 1.4e4, math.inf, 1.2, 0.0, 0.0, 0.0)
-    assert (c.hub.k_v, c.hub.k_theta, c.damping.zeta) == ("rigid", "rigid", (0.0, 0.0))
+    # a trace of stiffness-proportional damping on the stiff modes (configs/kane.yaml says why)
+    assert (c.hub.k_v, c.hub.k_theta, c.damping.zeta) == ("rigid", "rigid", (1.6e-5, 1.0e-4))
+    assert c.model.strain == "corotational"
     assert c == apply_overrides(
         Config(),
         [
@@ -74,7 +76,8 @@ def test_kane_yaml():
             "beam.clamp_angle=0",
             "hub.k_v=rigid",
             "hub.k_theta=rigid",
-            "damping.zeta=[0, 0]",
+            "damping.zeta=[1.6e-5, 1.0e-4]",
+            "model.strain=corotational",
         ],
     )
 

@@ -20,6 +20,7 @@ expansion (Eq. 14), which this formulation replaces, and are of relative order s
 Shapes: q (B, n) free dofs; per-element arrays (B, n_e); section constants (S, 1) with S = 1
 or B (`BeamModel.constants`). Units SI (m, rad, N, J).
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
