@@ -1,9 +1,11 @@
-"""Benchmark: environment steps per second and real-time factors of every registered env (issue: environments, Speed).
+"""Benchmark: environment steps per second and real-time factors of every registered env.
 
 For each id (or --env ID):
   (a) one environment, gym.make(id), random actions at 0.3 of the range, --steps steps;
   (b) 64 environments batched, gym.make_vec(id, num_envs=64, vectorization_mode="vector_entry_point"),
-      --steps steps of the batch: aggregate real-time factor over all 64 episodes;
+      --steps steps of the batch: aggregate real-time factor over all 64 episodes, on all the
+      threads the solver may use ((b), ROTBEAM_THREADS or the available cores) and on one
+      ((b1)): the ratio (b) / (b1) is the scaling over the cores;
   (c) 64 single environments (gym.make) stepped one after the other in this process, fewer steps:
       the ratio (b) / (c) is what batching buys per environment step;
   (d) one environment on the numpy path (ROTBEAM_KERNEL=numpy): the ratio (a) / (d) is what the
@@ -13,9 +15,9 @@ timed in one more run); the rest is the env's numpy side and the resets. "(b) st
 of the machine's CPU time the hypervisor took during (b) (/proc/stat): on a shared VM it is what
 makes the batched figure vary by 2x from minute to minute.
 --sharing: (b) again with the batch shared out by helper threads instead of OpenMP
-(kernels.SHARING = "pool"), alternately, and the ratio (the OpenMP sharing's gain).
+(sharing.MODE = "pool"), alternately, and the ratio (the OpenMP sharing's gain).
 Episodes that end are reset inside the timed loop (as in training). Real-time factor = simulated
-seconds (config.control.dt per step) / wall seconds. Medians of --repeats. Targets (issue): on
+seconds (config.control.dt per step) / wall seconds. Medians of --repeats. Targets: on
 SlewFlexible-v0 one env >= 50x real time, 64 batched envs >= 1000x real time aggregate. Run:
     python benchmarks/env.py [--steps 400] [--repeats 3] [--env ID] [--quick] [--sharing]
 """
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import os
 import statistics
 import time
@@ -31,6 +34,7 @@ import gymnasium as gym
 import numpy as np
 
 import rotbeam_env  # noqa: F401  (registers the ids)
+from rotbeam_env.solver.compiled import sharing
 from rotbeam_env.solver.compiled import step as kernels
 from rotbeam_env.envs.registration import ENVS
 
@@ -101,7 +105,16 @@ def bench_single(env_id, steps, repeats, rng, path="numba"):
     return steps / wall, steps * dt / wall, dt
 
 
-def bench_batched(env_id, steps, repeats, rng):
+def bench_batched(env_id, steps, repeats, rng, threads=None):
+    """(b) on `threads` threads (None: the solver's default)."""
+    sharing.set_threads(threads)
+    try:
+        return _bench_batched(env_id, steps, repeats, rng)
+    finally:
+        sharing.set_threads(None)
+
+
+def _bench_batched(env_id, steps, repeats, rng):
     envs = gym.make_vec(env_id, num_envs=N_BATCH, vectorization_mode="vector_entry_point")
     envs.reset(seed=0)
     actions = SCALE * rng.uniform(-1.0, 1.0, (steps, N_BATCH, 1)).astype(np.float32)
@@ -173,19 +186,22 @@ def main():
     print(f"rotbeam_env env benchmark: actions uniform in +-{SCALE} of the range, "
           f"(a) {args.steps} steps, (b) {N_BATCH} envs x {args.steps} steps, (c) {N_BATCH} single envs x {loop_steps} steps, "
           f"medians of {args.repeats}")
+    print(f"(b) on {sharing.threads()} threads (ROTBEAM_THREADS or the available cores), (b1) on one")
     head = (f"{'env':30s} {'dt[s]':>6s} {'(a) steps/s':>12s} {'(a) RT':>8s} {'(b) steps/s':>12s} {'(b) RT agg':>11s} "
-            f"{'(b) kernel':>10s} {'(b) steal':>9s} {'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}")
+            f"{'(b1) RT agg':>11s} {'(b)/(b1)':>8s} {'(b) kernel':>10s} {'(b) steal':>9s} {'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}")
     print(head)
     print("-" * len(head))
     rows = []
     for env_id in ids:
         rng = np.random.default_rng(0)
         sa, rta, dt = bench_single(env_id, args.steps, args.repeats, rng)
+        same = copy.deepcopy(rng)  # (b1): the actions of (b)
         sb, rtb, share, steal = bench_batched(env_id, args.steps, args.repeats, rng)
+        _, rtb1, _, _ = bench_batched(env_id, args.steps, args.repeats, same, threads=1)
         sc, rtc = bench_loop(env_id, loop_steps, args.repeats, rng)
         sd, rtd, _ = bench_single(env_id, loop_steps * 2, args.repeats, rng, path="numpy")
         rows.append((env_id, rta, rtb, steal))
-        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {share:10.0%} {steal:9.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
+        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {rtb1:11.0f} {rtb / rtb1:8.2f} {share:10.0%} {steal:9.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
               f"{rtd:7.1f} {sa / sd:8.1f}", flush=True)
     if args.sharing:
         print(f"\n(b) by how the batch is shared out, alternately, {args.repeats} runs each (aggregate real-time factors):")
@@ -193,9 +209,9 @@ def main():
             got = {"auto": [], "pool": []}
             for _ in range(args.repeats):
                 for mode in got:
-                    kernels.SHARING = mode
+                    sharing.MODE = mode
                     got[mode].append(bench_batched(env_id, args.steps, 1, np.random.default_rng(0))[1])
-            kernels.SHARING = "auto"
+            sharing.MODE = "auto"
             a, p = statistics.median(got["auto"]), statistics.median(got["pool"])
             print(f"{env_id:30s} OpenMP {a:7.0f}x  helper threads {p:7.0f}x  ratio {a / p:5.2f}", flush=True)
     print()

@@ -1,8 +1,9 @@
-"""Benchmark: the paper's Eq. 38 case three ways in one process (issue: simulator core, Speed).
+"""Benchmark: the paper's Eq. 38 case several ways in one process.
 
 1. this integrator, one sample (mean model);
 2. this integrator, a batch of 400 samples with parameters drawn from the maximum-entropy
-   model (k_v, k_theta gamma; alpha, A uniform; dispersion 0.05; seeded);
+   model (k_v, k_theta gamma; alpha, A uniform; dispersion 0.05; seeded), on all the threads
+   the solver may use (ROTBEAM_THREADS or the available cores) and on one: the scaling;
 3. scipy solve_ivp Radau (rtol 1e-4, analytic Jacobian) on the same equations (`reference`);
 4. this integrator, one sample, on the numpy path (ROTBEAM_KERNEL=numpy): what the compiled
    step (rotbeam_env.solver.compiled.step) buys.
@@ -23,6 +24,7 @@ from rotbeam_env.config import load_config
 from rotbeam_env.laws import make_law
 from rotbeam_env.reference import radau
 from rotbeam_env.simulate import model_from_config, simulate, springs
+from rotbeam_env.solver.compiled import sharing
 
 T_END, DT_OUT, N_BATCH, DELTA = 6.0, 1e-3, 400, 0.05
 
@@ -61,13 +63,23 @@ def main():
         "A": rng.uniform(1 - np.sqrt(3) * DELTA, 1 + np.sqrt(3) * DELTA, N_BATCH) * 5.0,
     }
     lawB = make_law("eq38", A=draws["A"])
-    wB, simB = median_wall(lambda: simulate(cfg, lawB, T_END, DT_OUT, k_v=draws["k_v"], k_theta=draws["k_theta"],
-                                            alpha=draws["alpha"], model=model, progress=False), 1)
+    batch = lambda: simulate(cfg, lawB, T_END, DT_OUT, k_v=draws["k_v"], k_theta=draws["k_theta"],  # noqa: E731
+                             alpha=draws["alpha"], model=model, progress=False)
+    threads = sharing.threads()
+    wB, simB = median_wall(batch, 1)
+    sharing.set_threads(1)
+    try:
+        wB1, simB1 = median_wall(batch, 1)
+    finally:
+        sharing.set_threads(None)
     wR, ref4 = median_wall(lambda: radau(cfg, law1, T_END, t_out, rtol=1e-4, atol_q=1e-10, atol_v=1e-7), 1)
     peak = lambda x: np.abs(x).max()  # noqa: E731
     print(f"Eq. 38 case: {model.n_elem} elements, {T_END:g} s simulated, zeta {cfg.damping.zeta}, output every {DT_OUT * 1e3:g} ms")
     print(f"  integrator, 1 sample   : {w1:8.3f} s wall (median of {args.repeats})  real-time factor {T_END / w1:8.1f}  step {sim1.dt * 1e3:g} ms")
-    print(f"  integrator, {N_BATCH} samples: {wB:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB:8.1f}  failed {int(simB.failed.sum())}")
+    print(f"  integrator, {N_BATCH} samples: {wB:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB:8.1f}  failed {int(simB.failed.sum())}"
+          f"  ({threads} threads)")
+    print(f"  integrator, {N_BATCH} samples: {wB1:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB1:8.1f}  (1 thread; "
+          f"scaling {wB1 / wB:.2f}x; same numbers: {bool(np.array_equal(simB1.tip_v, simB.tip_v, equal_nan=True))})")
     print(f"  Radau rtol 1e-4        : {wR:8.3f} s wall  real-time factor {T_END / wR:8.2f}  ({ref4['nfev']} rhs evaluations)")
     print(f"  integrator, 1 sample, numpy path: {w1n:8.3f} s wall; compiled step gain {w1n / w1:.1f}x; "
           f"max |difference| / peak {peak(sim1n.tip_v - sim1.tip_v) / peak(sim1.tip_v):.1e}")

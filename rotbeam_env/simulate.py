@@ -4,7 +4,6 @@ Batch: k_v, k_theta, alpha (B,) and a law of batch size B; scalars broadcast.
 """
 from __future__ import annotations
 
-import os
 import sys
 from concurrent.futures import ThreadPoolExecutor
 import time
@@ -15,13 +14,13 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from rotbeam_env.config import Config, section_properties
-from rotbeam_env.solver.compiled import step as kernels
+from rotbeam_env.solver import backend
 from rotbeam_env.solver.stepper import Stepper, modal_system
 from rotbeam_env.laws import make_law
 from rotbeam_env.fem.model import BeamModel, build_model
 
 #: Largest section rotation / slope [rad] inside the validated range. Near 1 % tip deflection
-#: the moderate-rotation kinematics agree with a geometrically exact code (physics.md §5); a
+#: the moderate-rotation kinematics agree with a geometrically exact code (docs/model.md, "Validity range"); a
 #: cantilever under distributed inertial load then has a tip slope of about 4/3 of that.
 VALID_SLOPE = 0.015
 
@@ -56,7 +55,7 @@ def model_from_config(config: Config, sections=None) -> BeamModel:
 
 
 def springs(config: Config, model: BeamModel) -> tuple[float, float]:
-    """Mean hub springs k_v [N/m], k_theta [N m/rad] (`auto`: 10^2 max K_ii, physics.md §7)."""
+    """Mean hub springs k_v [N/m], k_theta [N m/rad] (`auto`: 10^2 max K_ii, docs/model.md, "Boundary conditions")."""
     pick = lambda v: 0.0 if v == "rigid" else (model.k_auto if v == "auto" else float(v))  # noqa: E731
     return pick(config.hub.k_v), pick(config.hub.k_theta)
 
@@ -126,7 +125,7 @@ def _load_kernels(config: Config, model: BeamModel, k_v, k_theta, alpha) -> floa
     """Load (on a first run: compile) the compiled step before the timed integration, by one step
     of one sample at rest; the wall time it took [s] (0 when already loaded in this process).
     The load is a one-time cost of the process, not integration time (`Simulation.wall_s`)."""
-    if not kernels.enabled() or kernels.step_serial.signatures:
+    if not backend.compiled_enabled() or backend.compiled_loaded():
         return 0.0
     t0 = time.perf_counter()
     system = modal_system(model, k_v, k_theta, alpha, tuple(config.damping.zeta))
@@ -154,7 +153,8 @@ def simulate(
 
     k_v, k_theta [N/m, N m/rad] and alpha [rad] default to the config's means; each may be (B,).
     Outputs every dt_out [s] (t = 0 included) from the integrator's dense output. `workers`
-    threads share a large batch (default: up to 2 for B >= 64); results do not depend on it.
+    threads share a large batch (default: for B >= 64 the solver's thread count, ROTBEAM_THREADS
+    or the cores this process may use; else 1); results do not depend on it.
     """
     if not (np.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end = {t_end} is not admissible: must be a finite number > 0")
@@ -195,7 +195,7 @@ def simulate(
     # Samples are independent: a large batch runs as chunks on threads (numpy releases the
     # GIL in its kernels), one per core, each chunk a batch of its own.
     if workers is None:
-        workers = min(os.cpu_count() or 1, 2) if B >= 64 else 1
+        workers = backend.threads() if B >= 64 else 1
     chunks = np.array_split(np.arange(B), max(1, min(workers, B)))
     # The matrices are small (n ~ 60): BLAS threads only contend with each other and with
     # the chunk threads (measured: a batched eigh 100x slower on a busy 2-core machine).
@@ -230,6 +230,6 @@ def simulate(
         warnings.warn(
             f"largest slope {sim.max_slope.max():.3g} rad / rotation {sim.max_rotation.max():.3g} rad exceeds the "
             f"validated range ({VALID_SLOPE} rad, about 1 % tip deflection): the moderate-rotation model is too "
-            "stiff there (physics.md §5)", ValidityWarning, stacklevel=2,
+            "stiff there (docs/model.md, 'Validity range')", ValidityWarning, stacklevel=2,
         )
     return sim

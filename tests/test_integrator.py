@@ -1,4 +1,4 @@
-"""Time integration of Eq. 28 (physics.md §6.6, §10): invariants, order, batching, dense output, failure (the
+"""Time integration of Eq. 28 (docs/integrator.md): invariants, order, batching, dense output, failure (the
 propagators themselves: test_propagator.py).
 
 Expected values are closed forms (damped oscillator), scipy (expm, Radau in `rotbeam_env.reference`),
@@ -55,7 +55,7 @@ def _relaxed_start(model, system, tip, omega_hub=0.0, iterations=40):
 
     Starting the undamped stiff modes (hub springs ~4e6 rad/s, axial kHz) out of equilibrium would
     leave them ringing, unresolved by any practical step; their non-linear feedback, sampled at step
-    ends, then aliases into the slow modes (physics.md §10), which is not what these tests measure.
+    ends, then aliases into the slow modes (docs/integrator.md), which is not what these tests measure.
     """
     Phi, omega = system.Phi[0], system.omega[0]
     eta = np.zeros((1, model.n))

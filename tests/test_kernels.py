@@ -14,7 +14,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from rotbeam_env.solver.compiled import sharing
 from rotbeam_env.solver.compiled import step as kernels
+from rotbeam_env.solver.compiled.jit import numba
 
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
@@ -267,44 +269,79 @@ def test_model_variants_equal_numpy(monkeypatch, path, overrides, law, t_end):
     assert new.meta["evaluations"] == ref.meta["evaluations"]
 
 
-@pytest.mark.parametrize("sharing", ["auto", "pool"])
-def test_shared_out_batch_equals_serial_bit_for_bit(monkeypatch, sharing):
-    """However a batch is shared out (numba's OpenMP loop, helper threads), each sample's arithmetic
-    is its own: 16 envs over 30 steps give exactly the serial kernel's numbers."""
-    def run(mode):
-        monkeypatch.setattr(kernels, "SHARING", mode)
-        envs = gym.make_vec("rotbeam_env/SlewFlexible-v0", num_envs=16, vectorization_mode="vector_entry_point")
-        out = [envs.reset(seed=3)[0]]
-        for a in np.random.default_rng(5).uniform(-1.0, 1.0, (30, 16, 1)).astype(np.float32):
-            out.append(envs.step(a)[0])
-        q = envs.unwrapped.core.plant.q()
-        envs.close()
+@pytest.mark.parametrize("mode, threads", [("auto", None), ("pool", None), ("pool", 3)])
+def test_shared_out_batch_equals_serial_bit_for_bit(monkeypatch, mode, threads):
+    """However a batch is shared out (numba's OpenMP loop, helper threads, over any number of
+    threads), each sample's arithmetic is its own: 16 envs over 30 steps give exactly the serial
+    kernel's numbers."""
+    def run(how, n):
+        monkeypatch.setattr(sharing, "MODE", how)
+        sharing.set_threads(n)
+        try:
+            envs = gym.make_vec("rotbeam_env/SlewFlexible-v0", num_envs=16, vectorization_mode="vector_entry_point")
+            out = [envs.reset(seed=3)[0]]
+            for a in np.random.default_rng(5).uniform(-1.0, 1.0, (30, 16, 1)).astype(np.float32):
+                out.append(envs.step(a)[0])
+            q = envs.unwrapped.core.plant.q()
+            envs.close()
+        finally:
+            sharing.set_threads(None)
         return np.array(out), q
 
-    o_ref, q_ref = run("serial")
-    o_new, q_new = run(sharing)
+    o_ref, q_ref = run("serial", None)
+    o_new, q_new = run(mode, threads)
     np.testing.assert_array_equal(q_new, q_ref)
     np.testing.assert_array_equal(o_new, o_ref)
 
 
+def test_thread_count_from_the_environment(monkeypatch):
+    """ROTBEAM_THREADS overrides the available cores; anything but a positive integer is refused
+    with the variable and its value named."""
+    assert sharing.threads_from_environment({}) == sharing.available_cores()
+    assert sharing.threads_from_environment({"ROTBEAM_THREADS": "16"}) == 16
+    for bad in ("0", "-2", "two", "1.5", ""):
+        with pytest.raises(ValueError, match=f"ROTBEAM_THREADS = '{bad}' is not admissible"):
+            sharing.threads_from_environment({"ROTBEAM_THREADS": bad})
+    with pytest.raises(ValueError, match="threads = 0 is not admissible"):
+        sharing.set_threads(0)
+    monkeypatch.setenv("ROTBEAM_THREADS", "5")
+    sharing.set_threads(None)  # back to the environment's value
+    try:
+        assert sharing.threads() == 5
+        assert sharing.openmp_threads() == min(5, numba.config.NUMBA_NUM_THREADS)
+    finally:
+        monkeypatch.delenv("ROTBEAM_THREADS")
+        sharing.set_threads(None)
+    assert sharing.threads() == sharing.available_cores()
+
+
 def test_openmp_loads_with_a_bounded_spin_unless_the_user_chose(monkeypatch):
     """The OpenMP runtime reads its wait settings when it loads: GOMP_SPINCOUNT = SPIN_COUNT then
-    (a worker that spins through the env's work between steps, then sleeps), removed afterwards;
-    a policy or spin count the user set is left alone."""
+    (a worker that spins through the env's work between steps, then sleeps), or ROTBEAM_SPIN_COUNT,
+    removed afterwards; a policy or spin count the user set is left alone."""
     import os
 
-    for name in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT"):
+    for name in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "ROTBEAM_SPIN_COUNT"):
         monkeypatch.delenv(name, raising=False)
-    with kernels._bounded_spin():
-        assert os.environ["GOMP_SPINCOUNT"] == str(kernels.SPIN_COUNT)
+    with sharing.bounded_spin():
+        assert os.environ["GOMP_SPINCOUNT"] == str(sharing.SPIN_COUNT)
         assert "OMP_WAIT_POLICY" not in os.environ
     assert "GOMP_SPINCOUNT" not in os.environ
+    monkeypatch.setenv("ROTBEAM_SPIN_COUNT", "5000")
+    with sharing.bounded_spin():
+        assert os.environ["GOMP_SPINCOUNT"] == "5000"
+    monkeypatch.setenv("ROTBEAM_SPIN_COUNT", "-1")
+    with pytest.raises(ValueError, match="ROTBEAM_SPIN_COUNT = '-1' is not admissible"):
+        with sharing.bounded_spin():
+            pass
+    monkeypatch.delenv("ROTBEAM_SPIN_COUNT")
     monkeypatch.setenv("OMP_WAIT_POLICY", "PASSIVE")
-    with kernels._bounded_spin():
+    with sharing.bounded_spin():
         assert "GOMP_SPINCOUNT" not in os.environ
     monkeypatch.delenv("OMP_WAIT_POLICY")
     monkeypatch.setenv("GOMP_SPINCOUNT", "300000")
-    with kernels._bounded_spin():
+    monkeypatch.setenv("ROTBEAM_SPIN_COUNT", "5000")
+    with sharing.bounded_spin():
         assert os.environ["GOMP_SPINCOUNT"] == "300000"
     assert os.environ["GOMP_SPINCOUNT"] == "300000"
 
@@ -363,11 +400,11 @@ def test_observations_equal_numpy_bit_for_bit(mode):
     core.reset(np.arange(5), rngs)
     for a in np.random.default_rng(7).uniform(-1.0, 1.0, (12, 5)):
         core.step(a)
-    assert core.plant.stepper._compiled
+    assert core.plant.stepper.compiled
     for idx in (np.arange(5), np.array([1, 3])):
         new = core.observe(copy.deepcopy(rngs), idx)
-        core.plant.stepper._compiled = False
+        core.plant.stepper.compiled = False  # the numpy reference from here
         ref = core.observe(copy.deepcopy(rngs), idx)
-        core.plant.stepper._compiled = True
+        core.plant.stepper.compiled = True
         assert new.dtype == np.float32 and new.shape == (idx.size, core.obs_size)
         np.testing.assert_array_equal(new, ref)

@@ -2,7 +2,7 @@
 
 Each mode obeys eta'' + c eta' + omega^2 eta = r(t); the step propagators (free response, response to constant
 and ramp forcing) are checked against the closed-form solution and against the exponential of the augmented
-4x4 matrix computed by scipy, over the modes the integrator meets (physics.md §10).
+4x4 matrix computed by scipy, over the modes the integrator meets (docs/integrator.md).
 """
 
 from __future__ import annotations

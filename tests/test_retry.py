@@ -1,11 +1,11 @@
-"""A failed end-of-step solve is retried in halves (retry.StepRetry), on both paths alike."""
+"""A failed end-of-step solve is retried in halves (solver.retry), on both paths alike."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import yaml
 
-from rotbeam_env.solver.compiled import step as kernels
+from rotbeam_env.solver.compiled.jit import AVAILABLE
 from rotbeam_env.envs.config import ENV_CONFIG_DIR, load_env_config
 from rotbeam_env.envs.vector_env import RotbeamVectorEnv
 
@@ -41,7 +41,7 @@ def test_failed_solves_are_retried_and_agree_with_a_finer_step(monkeypatch):
     assert np.abs(tip - fine).max() < 0.03 * np.abs(fine).max()
 
 
-@pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
+@pytest.mark.skipif(not AVAILABLE, reason="numba is not importable")
 def test_retry_is_the_same_on_both_paths(monkeypatch):
     # a tight solve (the preset's rtol is 1e-4), so that the bound below can catch a small kernel error
     tip_np, _, r_np = aggressive_episodes(monkeypatch, "numpy", rtol=1e-6)

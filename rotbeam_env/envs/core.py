@@ -169,7 +169,7 @@ class Core:
         and the running metrics. Returns the episodes that diverged in it, (B,). Compiled where the
         integrator's kernels are (`kernels_env.interval_end`, the same arithmetic per episode)."""
         m = self.m
-        if self.plant.stepper._compiled:  # the bookkeeping follows the integrator's path
+        if self.plant.stepper.compiled:  # the bookkeeping follows the integrator's path
             newly = np.empty(self.B, bool)
             kernels_env.interval_end(rec, self.t, self._rec_offsets[: rec.shape[0], 0], self.T0,
                                      float(self.cfg.settle), self._max_v, self.plant.failed, failed_before,
@@ -213,7 +213,7 @@ class Core:
                 noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
         extra = self._mode_entries()
         b = self.cfg.limits.observation_bound
-        if self.plant.stepper._compiled:  # one compiled call, the same arithmetic (kernels_env.observe)
+        if self.plant.stepper.compiled:  # one compiled call, the same arithmetic (kernels_env.observe)
             out = np.empty((idx.size, self.obs_size), np.float32)
             kernels_env.observe(idx, self.target, self.plant.psi, self.plant.omega, self.T0, self.t, self.signals,
                                 self._signal_scales, self._obs_task, self.last_action, self.psi_s, self.rate_s,

@@ -18,7 +18,7 @@ from rotbeam_env.envs.config import EnvConfig
 from rotbeam_env.solver.stepper import Stepper, modal_system
 from rotbeam_env.laws import ConstantAcceleration
 from rotbeam_env.fem.model import BeamModel, build_model
-from rotbeam_env.solver.dense import _mv
+from rotbeam_env.solver.arrays import matvec
 from rotbeam_env.simulate import DT_AUTO, model_from_config
 
 #: Probe names, in the order of the Stepper's probe axis.
@@ -113,7 +113,7 @@ class Plant:
         if self.per_sample:
             row = root_strain_row(model, self.cfg.plant)
             st.probes["root_strain"][0][idx] = row
-            st._P[idx] = st._modal_probes(st.system.Phi[idx], idx)
+            st.refresh_probes(idx)
         self.psi[idx] = self.omega[idx] = self.accel[idx] = 0.0
 
     # -- one control interval -------------------------------------------------------------------
@@ -145,7 +145,7 @@ class Plant:
 
     def q(self) -> np.ndarray:
         """Free dofs (B, n) [m, rad] of the current state."""
-        return _mv(self.stepper.system.Phi, self.stepper.eta)
+        return matvec(self.stepper.system.Phi, self.stepper.eta)
 
     @property
     def failed(self) -> np.ndarray:

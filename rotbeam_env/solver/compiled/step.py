@@ -6,7 +6,7 @@ curvature term of the damped stiff modes, the fixed point, the chord Newton with
 the state update and the validity tracking), because at the sizes of this model (n ~ 30-60
 modes) the numpy version spends most of its time in the ~200 array operations of a step, not
 in arithmetic. Samples are independent: the kernel loops over them and releases the GIL, and a
-large batch runs as one range of samples per core on threads (`step`). tests/test_kernels.py
+large batch runs as one range of samples per thread (`step`, `sharing`). tests/test_kernels.py
 checks it against the numpy path, on one thread and on two.
 
 Shapes: B samples, n modes (= free dofs), k re-linearised low modes, P quadrature points, m
@@ -15,11 +15,8 @@ the non-zero dofs of a point's strain row (6 for an interior element), S section
 """
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-import threading
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -30,10 +27,8 @@ from rotbeam_env.solver.compiled.model import (  # noqa: F401  (re-exported: the
 )
 from rotbeam_env.solver.compiled.dense import _dense_sample
 from rotbeam_env.solver.compiled.lu import _lu, _lu_solve
+from rotbeam_env.solver.compiled import sharing
 from rotbeam_env.solver.compiled.propagator import _curvature_mode, _propagate_mode  # noqa: F401  (re-exported, as above)
-
-#: Batches at least this large are stepped as one range of samples per core (`step`).
-PARALLEL_MIN_BATCH = 8
 
 
 def cached() -> bool:
@@ -42,11 +37,6 @@ def cached() -> bool:
         return bool(step_serial.signatures) or os.path.exists(step_serial._cache._cache_file._index_path)
     except AttributeError:
         return True
-
-
-def enabled() -> bool:
-    """Whether the compiled kernels are used (numba importable and ROTBEAM_KERNEL != 'numpy')."""
-    return AVAILABLE and os.environ.get("ROTBEAM_KERNEL", "numba").lower() != "numpy"
 
 
 # -- one uniform step of every sample -----------------------------------------------------------
@@ -291,19 +281,11 @@ if AVAILABLE:
     _newton = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)(_newton)
 step_serial = _jit()(_step)
 
-_pool = None  # (pid, ThreadPoolExecutor) of the helper threads
-#: Threads on a large batch: one per core this process may use, at most two (as measured)
-_WORKERS = min(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 2)
-#: How a large batch is shared out: "auto" (numba's OpenMP threading layer where it loads, else
-#: helper threads), "pool" (helper threads), "serial". For benchmarks and tests.
-SHARING = os.environ.get("ROTBEAM_SHARING", "auto")
-_omp = None  # (pid, usable) once this process has launched the OpenMP step
 
-
-def _ranges(args, chunks):
-    """`_step` on `chunks` equal ranges of the batch, one OpenMP thread each (numba's parallel loop;
-    the main thread steps the first)."""
-    B = args[9].shape[0]
+def _ranges(args, chunks, B):
+    """`_step` on `chunks` equal ranges of the B samples, one OpenMP thread each (numba's parallel
+    loop, on a team of numba's thread count, which `sharing.run` sets to `chunks`; the main thread
+    steps the first range)."""
     for c in numba.prange(chunks):
         step_serial(*args, B * c // chunks, B * (c + 1) // chunks)
 
@@ -312,77 +294,7 @@ if AVAILABLE:
     _ranges = numba.njit(cache=True, nogil=True, parallel=True)(_ranges)
 
 
-#: Spins of GNU OpenMP's idle worker before it sleeps (GOMP_SPINCOUNT, set while the runtime
-#: loads): about 2-4 ms here, which covers the env's numpy work between two batched steps
-#: (0.5 ms at 64 envs; GNU's default is 300000, and PASSIVE sleeps at once)
-SPIN_COUNT = 100000
-
-
-@contextlib.contextmanager
-def _bounded_spin():
-    """GOMP_SPINCOUNT=SPIN_COUNT while the OpenMP runtime loads, unless the user has set a wait
-    policy or a spin count: its idle worker spins through the caller's work between two batched
-    steps, and sleeps once the stepping stops. A sleeping worker wakes late: an empty parallel
-    region after 0.5 ms of other work took 47 us woken from sleep against 6 us spinning, and the
-    woken worker's half of a 64-env step ran slower still (the step 0.91 ms against 0.62 back to
-    back, measured). The 64-env benchmark, alternate runs: passive 826x and 632x real time against
-    950x and 898x with this spin on the same minutes (on a quiet stretch, 963x against 1031-1152x
-    for spin counts of 30000 to 3000000).
-    The variable is removed again afterwards: runtimes loaded later, and child processes, do not
-    see it."""
-    if "OMP_WAIT_POLICY" in os.environ or "GOMP_SPINCOUNT" in os.environ:
-        yield
-        return
-    os.environ["GOMP_SPINCOUNT"] = str(SPIN_COUNT)
-    try:
-        yield
-    finally:
-        os.environ.pop("GOMP_SPINCOUNT", None)
-
-
-def _omp_usable() -> bool:
-    """Whether this process may step a batch by `_ranges`: numba's OpenMP layer is the one that
-    loads (its native threads wait on a futex, with no GIL to hand over; numba's work queue is
-    not safe from several threads), and this process is not a fork of one that launched it (GNU
-    OpenMP does not survive a fork)."""
-    if _omp is None:
-        return True  # not yet launched here: the first launch tells (`step`)
-    return _omp[0] == os.getpid() and _omp[1]
-
-
 def step(*args):
-    """`_step` (args as there, without lo and hi) on every sample: on one thread, or, for a batch
-    of at least PARALLEL_MIN_BATCH called from the main thread, as one range of samples per core
-    (the ranges share the arrays, nothing is sliced; each sample writes only its own rows).
-
-    The ranges run on numba's OpenMP threading layer where it loads, its idle worker spinning for
-    a bounded time before it sleeps (`_bounded_spin`). Elsewhere (no OpenMP runtime; a child
-    forked from a process that used it) the main thread steps the first range and helper threads
-    the others; a helper thread needs the GIL at both ends of a step, and on this VM it woke
-    0.1-0.7 ms late each time. Measured (fifth session), 64 slender arms (SlewFlexible), alternate
-    runs: on quiet minutes, with 0.7 ms of other work between steps, serial 2.92 ms, helper threads
-    3.15 ms, OpenMP spinning 2.04 ms. (GNU's default spin, 300000, had drawn CPU steal on busy
-    minutes then; the bounded spin of the seventh session beat the passive wait on busy and quiet
-    minutes alike.) A caller that runs its own threads (simulate's chunks, a threaded dask
-    worker) is left alone: its calls are serial. ROTBEAM_SHARING=pool|serial in the environment
-    chooses a way (tests); GOMP_SPINCOUNT or OMP_WAIT_POLICY, if set, are left to GNU OpenMP."""
-    global _pool, _omp
-    B = args[9].shape[0]
-    if (B < PARALLEL_MIN_BATCH or _WORKERS < 2 or SHARING == "serial"
-            or threading.current_thread() is not threading.main_thread()):
-        return step_serial(*args, 0, B)
-    if SHARING != "pool" and _omp_usable():
-        if _omp is None:  # the first launch loads the OpenMP runtime, which reads its settings then
-            with _bounded_spin():
-                _ranges(args, _WORKERS)
-            _omp = (os.getpid(), numba.threading_layer() == "omp")
-        else:
-            _ranges(args, _WORKERS)
-        return
-    if _pool is None or _pool[0] != os.getpid():  # (a forked child inherits no worker threads)
-        _pool = (os.getpid(), ThreadPoolExecutor(_WORKERS - 1, thread_name_prefix="rotbeam-kernel"))
-    cuts = [B * i // _WORKERS for i in range(_WORKERS + 1)]
-    helpers = [_pool[1].submit(step_serial, *args, lo, hi) for lo, hi in zip(cuts[1:-1], cuts[2:])]
-    step_serial(*args, cuts[0], cuts[1])
-    for f in helpers:
-        f.result()
+    """`_step` (args as there, without lo and hi) on every sample, shared out over the cores for
+    a large batch (`sharing.run`: the ranges share the arrays, nothing is sliced)."""
+    sharing.run(step_serial, _ranges, args, args[9].shape[0])
