@@ -185,11 +185,13 @@ def eq38_default():
 
 
 def test_default_settings_accuracy_eq38(eq38_default):
-    """Default step (auto, 5 ms) within 0.5 % of a 1 ms run over the whole Eq. 38 history (6 s)."""
+    """Every default (20 elements, integrator.dt auto) against scipy Radau on the same model over
+    the whole Eq. 38 history (6 s): max |tip_v - ref| / max |ref| measured 2.44e-5 (against Radau
+    rtol 1e-8, and 2.44e-5 against the rtol 1e-6 used here: the reference's own error, 1e-7 of the
+    peak, does not show). Asserted below 5e-5: an error that doubles fails."""
     sim, _ = eq38_default
-    ref = _eq38(paper("integrator.dt=1e-3"), 6.0)
-    assert sim.dt == pytest.approx(simulate.DT_AUTO)
-    assert rel_max(sim.tip_v[:, 0], ref.tip_v[:, 0]) < 5e-3
+    ref = reference.radau(load_config(), make_law("eq38", A=5.0), 6.0, sim.t, rtol=1e-6)
+    assert rel_max(sim.tip_v[:, 0], ref["tip_v"]) < 5e-5
 
 
 # --------------------------------------------------------------------------------------- (d) batch = singles
