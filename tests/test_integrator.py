@@ -1,4 +1,4 @@
-"""Time integration of Eq. 28 (physics.md §6.6, §10): invariants, order, batching, dense output, failure (the
+"""Time integration of Eq. 28 (docs/integrator.md): invariants, order, batching, dense output, failure (the
 propagators themselves: test_propagator.py).
 
 Expected values are closed forms (damped oscillator), scipy (expm, Radau in `rotbeam_env.reference`),
@@ -36,8 +36,13 @@ def paper(*overrides):
     return load_config(overrides=list(overrides))
 
 
+#: configs/kane.yaml as these tests use it: the moderate-rotation `full` energy, undamped (the file itself runs
+#: the co-rotational energy with a trace of damping: tests/fem/test_corotational.py covers that)
+KANE_FULL = ["model.strain=full", "damping.zeta=[0, 0]"]
+
+
 def kane(*overrides):
-    return load_config(KANE, list(overrides))
+    return load_config(KANE, [*KANE_FULL, *overrides])
 
 
 # --------------------------------------------------------------------------------------------- (b) invariants
@@ -55,7 +60,7 @@ def _relaxed_start(model, system, tip, omega_hub=0.0, iterations=40):
 
     Starting the undamped stiff modes (hub springs ~4e6 rad/s, axial kHz) out of equilibrium would
     leave them ringing, unresolved by any practical step; their non-linear feedback, sampled at step
-    ends, then aliases into the slow modes (physics.md §10), which is not what these tests measure.
+    ends, then aliases into the slow modes (docs/integrator.md), which is not what these tests measure.
     """
     Phi, omega = system.Phi[0], system.omega[0]
     eta = np.zeros((1, model.n))
@@ -185,11 +190,13 @@ def eq38_default():
 
 
 def test_default_settings_accuracy_eq38(eq38_default):
-    """Default step (auto, 5 ms) within 0.5 % of a 1 ms run over the whole Eq. 38 history (6 s)."""
+    """Every default (20 elements, integrator.dt auto) against scipy Radau on the same model over
+    the whole Eq. 38 history (6 s): max |tip_v - ref| / max |ref| measured 2.44e-5 (against Radau
+    rtol 1e-8, and 2.44e-5 against the rtol 1e-6 used here: the reference's own error, 1e-7 of the
+    peak, does not show). Asserted below 5e-5: an error that doubles fails."""
     sim, _ = eq38_default
-    ref = _eq38(paper("integrator.dt=1e-3"), 6.0)
-    assert sim.dt == pytest.approx(simulate.DT_AUTO)
-    assert rel_max(sim.tip_v[:, 0], ref.tip_v[:, 0]) < 5e-3
+    ref = reference.radau(load_config(), make_law("eq38", A=5.0), 6.0, sim.t, rtol=1e-6)
+    assert rel_max(sim.tip_v[:, 0], ref["tip_v"]) < 5e-5
 
 
 # --------------------------------------------------------------------------------------- (d) batch = singles

@@ -313,7 +313,7 @@ def test_settling_time_and_violations_on_a_constructed_record(path):
     )
     core = Core(cfg, 3)
     recs, hub, expected = _constructed(core)
-    core.plant.stepper._compiled = path == "compiled"  # (the kernel alone compiles)
+    core.plant.stepper.compiled = path == "compiled"  # (the kernel alone compiles)
     for rec, (psi0, w0), (settle, count) in zip(recs, hub, expected):
         core.plant.accel = np.zeros(3)
         newly = core._interval_end(rec, np.zeros(3, bool), (psi0, w0))

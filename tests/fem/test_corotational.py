@@ -276,4 +276,4 @@ def test_config_and_kernel_choice():
     law = make_law("constant", omega=0.0)
     with pytest.raises(ValueError, match="numpy path only"):
         Stepper(model=model, system=system, law=law, h=1e-2, kernel="numba")
-    assert Stepper(model=model, system=system, law=law, h=1e-2, kernel="auto")._compiled is False
+    assert Stepper(model=model, system=system, law=law, h=1e-2, kernel="auto").compiled is False
