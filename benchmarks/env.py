@@ -21,6 +21,7 @@ seconds (config.control.dt per step) / wall seconds. Medians of --repeats. Targe
 SlewFlexible-v0 one env >= 50x real time, 64 batched envs >= 1000x real time aggregate. Run:
     python benchmarks/env.py [--steps 400] [--repeats 3] [--env ID] [--quick] [--sharing]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,9 +35,9 @@ import gymnasium as gym
 import numpy as np
 
 import rotbeam_env  # noqa: F401  (registers the ids)
+from rotbeam_env.envs.registration import ENVS
 from rotbeam_env.solver.compiled import sharing
 from rotbeam_env.solver.compiled import step as kernels
-from rotbeam_env.envs.registration import ENVS
 
 N_BATCH, SCALE = 64, 0.3
 TARGETS = {"rotbeam_env/SlewFlexible-v0": (50.0, 1000.0)}  # (one env, 64 batched aggregate) real-time factors
@@ -176,19 +177,24 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--env", choices=list(ENVS), default=None, help="one id only (default: every registered id)")
     ap.add_argument("--quick", action="store_true", help="--steps 60 --repeats 2")
-    ap.add_argument("--sharing", action="store_true",
-                    help="also (b) with helper threads instead of OpenMP, alternately: the ratio")
+    ap.add_argument(
+        "--sharing", action="store_true", help="also (b) with helper threads instead of OpenMP, alternately: the ratio"
+    )
     args = ap.parse_args()
     if args.quick:
         args.steps, args.repeats = 60, 2
     ids = [args.env] if args.env else list(ENVS)
     loop_steps = max(5, args.steps // 10)
-    print(f"rotbeam_env env benchmark: actions uniform in +-{SCALE} of the range, "
-          f"(a) {args.steps} steps, (b) {N_BATCH} envs x {args.steps} steps, (c) {N_BATCH} single envs x {loop_steps} steps, "
-          f"medians of {args.repeats}")
+    print(
+        f"rotbeam_env env benchmark: actions uniform in +-{SCALE} of the range, "
+        f"(a) {args.steps} steps, (b) {N_BATCH} envs x {args.steps} steps, (c) {N_BATCH} single envs x {loop_steps} steps, "
+        f"medians of {args.repeats}"
+    )
     print(f"(b) on {sharing.threads()} threads (ROTBEAM_THREADS or the available cores), (b1) on one")
-    head = (f"{'env':30s} {'dt[s]':>6s} {'(a) steps/s':>12s} {'(a) RT':>8s} {'(b) steps/s':>12s} {'(b) RT agg':>11s} "
-            f"{'(b1) RT agg':>11s} {'(b)/(b1)':>8s} {'(b) kernel':>10s} {'(b) steal':>9s} {'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}")
+    head = (
+        f"{'env':30s} {'dt[s]':>6s} {'(a) steps/s':>12s} {'(a) RT':>8s} {'(b) steps/s':>12s} {'(b) RT agg':>11s} "
+        f"{'(b1) RT agg':>11s} {'(b)/(b1)':>8s} {'(b) kernel':>10s} {'(b) steal':>9s} {'(c) steps/s':>12s} {'(c) RT agg':>11s} {'(b)/(c)':>8s} {'(d) RT':>7s} {'(a)/(d)':>8s}"
+    )
     print(head)
     print("-" * len(head))
     rows = []
@@ -201,10 +207,15 @@ def main():
         sc, rtc = bench_loop(env_id, loop_steps, args.repeats, rng)
         sd, rtd, _ = bench_single(env_id, loop_steps * 2, args.repeats, rng, path="numpy")
         rows.append((env_id, rta, rtb, steal))
-        print(f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {rtb1:11.0f} {rtb / rtb1:8.2f} {share:10.0%} {steal:9.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
-              f"{rtd:7.1f} {sa / sd:8.1f}", flush=True)
+        print(
+            f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {rtb1:11.0f} {rtb / rtb1:8.2f} {share:10.0%} {steal:9.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
+            f"{rtd:7.1f} {sa / sd:8.1f}",
+            flush=True,
+        )
     if args.sharing:
-        print(f"\n(b) by how the batch is shared out, alternately, {args.repeats} runs each (aggregate real-time factors):")
+        print(
+            f"\n(b) by how the batch is shared out, alternately, {args.repeats} runs each (aggregate real-time factors):"
+        )
         for env_id in ids:
             got = {"auto": [], "pool": []}
             for _ in range(args.repeats):
@@ -218,9 +229,11 @@ def main():
     for env_id, rta, rtb, steal in rows:
         if env_id in TARGETS:
             ta, tb = TARGETS[env_id]
-            print(f"targets on {env_id}: one env >= {ta:g}x real time: {rta:.1f}x ({'met' if rta >= ta else 'NOT met'}); "
-                  f"{N_BATCH} batched envs >= {tb:g}x aggregate: {rtb:.0f}x ({'met' if rtb >= tb else 'NOT met'})"
-                  + (f"; the host took {steal:.0%} of the CPU as steal during (b)" if steal > 0.02 else ""))
+            print(
+                f"targets on {env_id}: one env >= {ta:g}x real time: {rta:.1f}x ({'met' if rta >= ta else 'NOT met'}); "
+                f"{N_BATCH} batched envs >= {tb:g}x aggregate: {rtb:.0f}x ({'met' if rtb >= tb else 'NOT met'})"
+                + (f"; the host took {steal:.0%} of the CPU as steal during (b)" if steal > 0.02 else "")
+            )
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ Accuracy: max |tip_v - ref| / max |ref| against a tight Radau run (rtol 1e-8).
 Prints wall times (medians of repeats), real-time factors and ratios. Run:
     python benchmarks/simulate.py [--repeats 3] [--skip-tight]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -63,8 +64,20 @@ def main():
         "A": rng.uniform(1 - np.sqrt(3) * DELTA, 1 + np.sqrt(3) * DELTA, N_BATCH) * 5.0,
     }
     lawB = make_law("eq38", A=draws["A"])
-    batch = lambda: simulate(cfg, lawB, T_END, DT_OUT, k_v=draws["k_v"], k_theta=draws["k_theta"],  # noqa: E731
-                             alpha=draws["alpha"], model=model, progress=False)
+
+    def batch():
+        return simulate(
+            cfg,
+            lawB,
+            T_END,
+            DT_OUT,
+            k_v=draws["k_v"],
+            k_theta=draws["k_theta"],
+            alpha=draws["alpha"],
+            model=model,
+            progress=False,
+        )
+
     threads = sharing.threads()
     wB, simB = median_wall(batch, 1)
     sharing.set_threads(1)
@@ -74,24 +87,40 @@ def main():
         sharing.set_threads(None)
     wR, ref4 = median_wall(lambda: radau(cfg, law1, T_END, t_out, rtol=1e-4, atol_q=1e-10, atol_v=1e-7), 1)
     peak = lambda x: np.abs(x).max()  # noqa: E731
-    print(f"Eq. 38 case: {model.n_elem} elements, {T_END:g} s simulated, zeta {cfg.damping.zeta}, output every {DT_OUT * 1e3:g} ms")
-    print(f"  integrator, 1 sample   : {w1:8.3f} s wall (median of {args.repeats})  real-time factor {T_END / w1:8.1f}  step {sim1.dt * 1e3:g} ms")
-    print(f"  integrator, {N_BATCH} samples: {wB:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB:8.1f}  failed {int(simB.failed.sum())}"
-          f"  ({threads} threads)")
-    print(f"  integrator, {N_BATCH} samples: {wB1:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB1:8.1f}  (1 thread; "
-          f"scaling {wB1 / wB:.2f}x; same numbers: {bool(np.array_equal(simB1.tip_v, simB.tip_v, equal_nan=True))})")
-    print(f"  Radau rtol 1e-4        : {wR:8.3f} s wall  real-time factor {T_END / wR:8.2f}  ({ref4['nfev']} rhs evaluations)")
-    print(f"  integrator, 1 sample, numpy path: {w1n:8.3f} s wall; compiled step gain {w1n / w1:.1f}x; "
-          f"max |difference| / peak {peak(sim1n.tip_v - sim1.tip_v) / peak(sim1.tip_v):.1e}")
+    print(
+        f"Eq. 38 case: {model.n_elem} elements, {T_END:g} s simulated, zeta {cfg.damping.zeta}, output every {DT_OUT * 1e3:g} ms"
+    )
+    print(
+        f"  integrator, 1 sample   : {w1:8.3f} s wall (median of {args.repeats})  real-time factor {T_END / w1:8.1f}  step {sim1.dt * 1e3:g} ms"
+    )
+    print(
+        f"  integrator, {N_BATCH} samples: {wB:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB:8.1f}  failed {int(simB.failed.sum())}"
+        f"  ({threads} threads)"
+    )
+    print(
+        f"  integrator, {N_BATCH} samples: {wB1:8.3f} s wall  aggregate real-time factor {N_BATCH * T_END / wB1:8.1f}  (1 thread; "
+        f"scaling {wB1 / wB:.2f}x; same numbers: {bool(np.array_equal(simB1.tip_v, simB.tip_v, equal_nan=True))})"
+    )
+    print(
+        f"  Radau rtol 1e-4        : {wR:8.3f} s wall  real-time factor {T_END / wR:8.2f}  ({ref4['nfev']} rhs evaluations)"
+    )
+    print(
+        f"  integrator, 1 sample, numpy path: {w1n:8.3f} s wall; compiled step gain {w1n / w1:.1f}x; "
+        f"max |difference| / peak {peak(sim1n.tip_v - sim1.tip_v) / peak(sim1.tip_v):.1e}"
+    )
     print(f"  speed ratio Radau / integrator (1 sample): {wR / w1:8.1f}   (target >= 100)")
-    print(f"  batch of {N_BATCH}: {wB:.2f} s (target <= 10 s); per sample {wB / N_BATCH * 1e3:.2f} ms vs single {w1 * 1e3:.1f} ms")
+    print(
+        f"  batch of {N_BATCH}: {wB:.2f} s (target <= 10 s); per sample {wB / N_BATCH * 1e3:.2f} ms vs single {w1 * 1e3:.1f} ms"
+    )
     # accuracy of the batch's first sample against its own single run (batched = loop)
     if not args.skip_tight:
         wT, ref = median_wall(lambda: radau(cfg, law1, T_END, t_out, rtol=1e-8), 1)
         err = peak(sim1.tip_v[:, 0] - ref["tip_v"]) / peak(ref["tip_v"])
         err4 = peak(ref4["tip_v"] - ref["tip_v"]) / peak(ref["tip_v"])
         print(f"  tight Radau rtol 1e-8  : {wT:8.3f} s wall")
-        print(f"  accuracy max|tip_v - ref|/max|ref|: integrator {err:.2e} (target <= 5e-3), Radau rtol 1e-4 {err4:.2e}")
+        print(
+            f"  accuracy max|tip_v - ref|/max|ref|: integrator {err:.2e} (target <= 5e-3), Radau rtol 1e-4 {err4:.2e}"
+        )
 
 
 if __name__ == "__main__":

@@ -4,7 +4,6 @@ commands of installed plugins, entry-point group rotbeam_env.commands: `train` f
 Every command takes --help. modes, simulate and campbell take an optional beam CONFIG file and
 --set KEY=VALUE ... overrides; study and sensitivity take a study name or file; evaluate an env id.
 """
-
 from __future__ import annotations
 
 import argparse
@@ -24,13 +23,8 @@ from rotbeam_env.config import ConfigError, load_config
 COMMANDS_GROUP = "rotbeam_env.commands"
 
 
-DEFAULT_LAW_PARAMS = {
-    "eq38": {"A": 5.0},
-    "eq39": {"psi0": 2.0, "T0": 2.0},
-    "cycloidal": {"psi0": 2.0, "T0": 2.0},
-    "spinup": {"omega_s": 6.0, "t_s": 15.0},
-    "constant": {"omega": 1.0},
-}
+DEFAULT_LAW_PARAMS = {"eq38": {"A": 5.0}, "eq39": {"psi0": 2.0, "T0": 2.0}, "cycloidal": {"psi0": 2.0, "T0": 2.0},
+                      "spinup": {"omega_s": 6.0, "t_s": 15.0}, "constant": {"omega": 1.0}}
 
 
 def cmd_modes(args) -> int:
@@ -45,21 +39,11 @@ def cmd_modes(args) -> int:
     model = model_from_config(cfg)
     kv, kt = springs(cfg, model)
     count = min(args.count, model.n)
-    spec = rotating_frequencies(
-        model, args.omega, kv, kt, cfg.beam.clamp_angle, count=count, gyroscopic=args.gyroscopic
-    )
+    spec = rotating_frequencies(model, args.omega, kv, kt, cfg.beam.clamp_angle, count=count, gyroscopic=args.gyroscopic)
     f, kinds = spec.frequencies_hz[0], spec.kinds[0]
     if args.json:
-        print(
-            json.dumps(
-                {
-                    "omega_rad_s": args.omega,
-                    "gyroscopic": args.gyroscopic,
-                    "frequencies_hz": [float(x) for x in f],
-                    "kinds": [str(k) for k in kinds],
-                }
-            )
-        )
+        print(json.dumps({"omega_rad_s": args.omega, "gyroscopic": args.gyroscopic,
+                          "frequencies_hz": [float(x) for x in f], "kinds": [str(k) for k in kinds]}))
     else:
         print(f"modes at hub speed {args.omega:g} rad/s{' (gyroscopic)' if args.gyroscopic else ''}:")
         for i, (x, k) in enumerate(zip(f, kinds), 1):
@@ -88,46 +72,23 @@ def cmd_simulate(args) -> int:
     for w in caught:
         print(f"rotbeam: warning: {w.message}", file=sys.stderr)
     summary = sim.summary()
-    summary.update(
-        {
-            "law": args.law,
-            "law_params": {k: v for k, v in params.items()},
-            "t_end": args.t_end,
-            "dt_out": args.dt_out,
-            "failed_at": [float(x) for x in sim.t_fail[np.isfinite(sim.t_fail)]],
-        }
-    )
+    summary.update({"law": args.law, "law_params": {k: v for k, v in params.items()}, "t_end": args.t_end,
+                    "dt_out": args.dt_out, "failed_at": [float(x) for x in sim.t_fail[np.isfinite(sim.t_fail)]]})
     if args.out:
         out = Path(args.out)
         meta = json.dumps({"config": cfg.to_dict(), **summary}, default=float)
-        atomic_write(
-            out,
-            lambda f: np.savez(
-                f,
-                t=sim.t,
-                tip_v=sim.tip_v[:, 0],
-                tip_u=sim.tip_u[:, 0],
-                psi=sim.psi[:, 0],
-                psi_dot=sim.psi_dot[:, 0],
-                psi_ddot=sim.psi_ddot[:, 0],
-                meta=np.array(meta),
-            ),
-        )
+        atomic_write(out, lambda f: np.savez(f, t=sim.t, tip_v=sim.tip_v[:, 0], tip_u=sim.tip_u[:, 0],
+                                                 psi=sim.psi[:, 0], psi_dot=sim.psi_dot[:, 0], psi_ddot=sim.psi_ddot[:, 0],
+                                                 meta=np.array(meta)))
     if args.plot:
         from rotbeam_env.plots import tip_history
 
-        atomic_write(
-            args.plot, lambda f: tip_history(sim, title=f"{args.law} {params}").savefig(f, dpi=120, format="png")
-        )
+        atomic_write(args.plot, lambda f: tip_history(sim, title=f"{args.law} {params}").savefig(f, dpi=120, format="png"))
     if args.json:
         print(json.dumps(summary, default=float))
     else:
-        print(
-            f"simulated {args.t_end:g} s of law {args.law} in {sim.wall_s:.3f} s ({summary['steps']} steps of {sim.dt * 1e3:g} ms)"
-        )
-        print(
-            f"tip_v in [{summary['tip_v_min']:.6e}, {summary['tip_v_max']:.6e}] m; largest slope {summary['max_slope']:.3g} rad"
-        )
+        print(f"simulated {args.t_end:g} s of law {args.law} in {sim.wall_s:.3f} s ({summary['steps']} steps of {sim.dt * 1e3:g} ms)")
+        print(f"tip_v in [{summary['tip_v_min']:.6e}, {summary['tip_v_max']:.6e}] m; largest slope {summary['max_slope']:.3g} rad")
         for name in ("out", "plot"):
             if getattr(args, name):
                 print(f"wrote {getattr(args, name)}")
@@ -147,10 +108,7 @@ def cmd_campbell(args) -> int:
     kv, kt = springs(cfg, model)
     speeds = np.linspace(0.0, args.omega_max, args.points)
     count = min(args.count, model.n)
-    rows = [
-        rotating_frequencies(model, w, kv, kt, cfg.beam.clamp_angle, count=count, gyroscopic=args.gyroscopic)
-        for w in speeds
-    ]
+    rows = [rotating_frequencies(model, w, kv, kt, cfg.beam.clamp_angle, count=count, gyroscopic=args.gyroscopic) for w in speeds]
     freqs = np.array([r.frequencies_hz[0] for r in rows])
     kinds = [[str(k) for k in r.kinds[0]] for r in rows]
     data = {"omega_rad_s": speeds.tolist(), "frequencies_hz": freqs.tolist(), "kinds": kinds}
@@ -190,22 +148,13 @@ def cmd_study(args) -> int:
 
         bar = tqdm(total=args.samples or spec.samples, unit="sample", desc=spec.name, leave=False)
     progress = (lambda done, total: bar.update(done - bar.n)) if bar else None
-    meta = run_study(
-        spec,
-        samples=args.samples,
-        seed=args.seed,
-        out_dir=out,
-        overwrite=args.overwrite,
-        progress=progress,
-        scheduler=args.scheduler,
-    )
+    meta = run_study(spec, samples=args.samples, seed=args.seed, out_dir=out, overwrite=args.overwrite, progress=progress,
+                     scheduler=args.scheduler)
     if bar:
         bar.close()
-    print(
-        f"study {spec.name}: {meta['samples']} samples (seed {meta['seed']}) in {meta['wall_s']:.1f} s, "
-        f"{meta['failures']} failed; Eq. 37 conv(N) = {meta['convergence_final']:.4e} "
-        f"(change over the last half of the samples {100 * meta['convergence_change_last_half']:.2f} %)"
-    )
+    print(f"study {spec.name}: {meta['samples']} samples (seed {meta['seed']}) in {meta['wall_s']:.1f} s, "
+          f"{meta['failures']} failed; Eq. 37 conv(N) = {meta['convergence_final']:.4e} "
+          f"(change over the last half of the samples {100 * meta['convergence_change_last_half']:.2f} %)")
     print(f"wrote {out}/data.npz, metadata.json, bands.png, convergence.png")
     return 0
 
@@ -227,10 +176,8 @@ def cmd_sensitivity(args) -> int:
     if args.json:
         print(json.dumps(res, default=float))
         return 0
-    print(
-        f"study {spec.name}: Sobol' indices from {res['n_evaluations']} simulations ({res['n_failed']} failed) "
-        f"in {res['wall_s']:.1f} s; +- : 95 % bootstrap half-widths"
-    )
+    print(f"study {spec.name}: Sobol' indices from {res['n_evaluations']} simulations ({res['n_failed']} failed) "
+          f"in {res['wall_s']:.1f} s; +- : 95 % bootstrap half-widths")
     for q, per in res["indices"].items():
         print(f"  {q}")
         for v, d in per.items():
@@ -259,16 +206,8 @@ def cmd_evaluate(args) -> int:
         for name, desc in list_policies():
             print(f"{name}  {desc}" if desc else name)
         return 0
-    missing = [
-        flag
-        for flag, v in (
-            ("--env", args.env),
-            ("--policy", args.policy),
-            ("--episodes", args.episodes),
-            ("--seed", args.seed),
-        )
-        if v is None
-    ]
+    missing = [flag for flag, v in (("--env", args.env), ("--policy", args.policy), ("--episodes", args.episodes),
+                                    ("--seed", args.seed)) if v is None]
     if missing:
         raise UsageError(f"evaluate: {', '.join(missing)} required (or --list-policies)")
     from rotbeam_env.evaluate import evaluate
@@ -311,20 +250,15 @@ def _plugin_commands(sub) -> None:
         try:
             ep.load()(sub)
         except Exception as exc:  # a broken plugin must not take the other commands down
-            print(
-                f"rotbeam: warning: command {ep.name!r} ({ep.value}) is not available: {type(exc).__name__}: {exc}",
-                file=sys.stderr,
-            )
+            print(f"rotbeam: warning: command {ep.name!r} ({ep.value}) is not available: {type(exc).__name__}: {exc}",
+                  file=sys.stderr)
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="rotbeam",
-        description="Rotating non-linear thin-walled composite beam (Piovan & Sampaio): "
-        "modal analysis, transient simulation under a hub law, Campbell diagrams, the paper's "
-        "uncertainty studies, and policies evaluated (and trained) on the Gymnasium environments. "
-        "SI units.",
-    )
+    p = argparse.ArgumentParser(prog="rotbeam", description="Rotating non-linear thin-walled composite beam (Piovan & Sampaio): "
+                                "modal analysis, transient simulation under a hub law, Campbell diagrams, the paper's "
+                                "uncertainty studies, and policies evaluated (and trained) on the Gymnasium environments. "
+                                "SI units.")
     sub = p.add_subparsers(dest="command", required=True)
     m = sub.add_parser("modes", help="natural frequencies about the pre-stressed state at a hub speed")
     beam_arguments(m)
@@ -336,50 +270,30 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="transient response from rest under a hub rotation law")
     beam_arguments(s, "--set and --law-param")
     s.add_argument("--law", required=True, help="eq38 | eq39 | cycloidal | spinup | constant")
-    s.add_argument(
-        "--law-param",
-        nargs="+",
-        action="extend",
-        default=[],
-        metavar="K=V",
-        help="law parameters, e.g. --law-param A=5 (eq38), psi0=2 T0=2 (eq39, cycloidal), omega_s=6 t_s=15 "
-        "(spinup), omega=1 (constant); the unset ones take these defaults (repeatable)",
-    )
+    s.add_argument("--law-param", nargs="+", action="extend", default=[], metavar="K=V",
+                   help="law parameters, e.g. --law-param A=5 (eq38), psi0=2 T0=2 (eq39, cycloidal), omega_s=6 t_s=15 "
+                   "(spinup), omega=1 (constant); the unset ones take these defaults (repeatable)")
     s.add_argument("--variant", choices=["printed", "periodic2T"], default=None, help="eq39 variant (default printed)")
     s.add_argument("--t-end", type=float, required=True, help="end time [s]")
     s.add_argument("--dt-out", type=float, default=1e-3, help="output interval [s] (default 1e-3)")
     s.add_argument("--out", help="write t, tip_v, tip_u, psi, psi_dot, psi_ddot (and meta) to FILE.npz")
     s.add_argument("--plot", help="write a PNG plot of the tip displacement")
-    s.add_argument(
-        "--json", action="store_true", help="print a JSON summary (tip_v_min, tip_v_max, wall_s, steps, ...)"
-    )
+    s.add_argument("--json", action="store_true", help="print a JSON summary (tip_v_min, tip_v_max, wall_s, steps, ...)")
     s.set_defaults(func=cmd_simulate)
-    c = sub.add_parser(
-        "campbell",
-        help="Campbell diagram: frequencies against hub speed",
-        description="Natural frequencies about the pre-stressed state (as `rotbeam modes`) at POINTS hub "
-        "speeds evenly spaced from 0 to OMEGA_MAX; prints a table (one row per speed) unless --json.",
-    )
+    c = sub.add_parser("campbell", help="Campbell diagram: frequencies against hub speed",
+                       description="Natural frequencies about the pre-stressed state (as `rotbeam modes`) at POINTS hub "
+                       "speeds evenly spaced from 0 to OMEGA_MAX; prints a table (one row per speed) unless --json.")
     beam_arguments(c)
-    c.add_argument(
-        "--omega-max",
-        type=float,
-        required=True,
-        metavar="OMEGA_MAX",
-        help="largest hub speed [rad/s], a finite number > 0",
-    )
+    c.add_argument("--omega-max", type=float, required=True, metavar="OMEGA_MAX",
+                   help="largest hub speed [rad/s], a finite number > 0")
     c.add_argument("--points", type=int, default=21, help="number of hub speeds, >= 2 (default 21)")
-    c.add_argument(
-        "--count",
-        type=int,
-        default=6,
-        help="number of modes, the lowest (default 6; at most the model's degrees of freedom)",
-    )
-    c.add_argument("--gyroscopic", action="store_true", help="keep the Coriolis coupling (quadratic eigenproblem)")
+    c.add_argument("--count", type=int, default=6,
+                   help="number of modes, the lowest (default 6; at most the model's degrees of freedom)")
+    c.add_argument("--gyroscopic", action="store_true",
+                   help="keep the Coriolis coupling (quadratic eigenproblem)")
     c.add_argument("--out", metavar="FILE.png", help="write the diagram as PNG")
-    c.add_argument(
-        "--data", metavar="FILE.json", help="write the data as JSON: omega_rad_s (P,), frequencies_hz (P, count), kinds"
-    )
+    c.add_argument("--data", metavar="FILE.json",
+                   help="write the data as JSON: omega_rad_s (P,), frequencies_hz (P, count), kinds")
     c.add_argument("--json", action="store_true", help="print that JSON instead of the table")
     c.set_defaults(func=cmd_campbell)
     st = sub.add_parser("study", help="run one of the paper's uncertainty studies (Monte Carlo, bands, Eq. 37)")
@@ -387,72 +301,40 @@ def parser() -> argparse.ArgumentParser:
     st.add_argument("--list", action="store_true", help="list the studies, one a line, name first")
     st.add_argument("--samples", type=int, default=None, help="number of samples (default: the study's, 400)")
     st.add_argument("--seed", type=int, default=None, help="seed of the numpy Generator (default: the study's)")
-    st.add_argument(
-        "--out", default=None, help="results folder (default results/NAME); an interrupted run resumes there"
-    )
+    st.add_argument("--out", default=None, help="results folder (default results/NAME); an interrupted run resumes there")
     st.add_argument("--overwrite", action="store_true", help="replace another study's results in --out")
-    st.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="run the chunks on an existing dask.distributed cluster (pip install 'rotbeam-env[dask]')",
-    )
+    st.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run the chunks on an existing dask.distributed cluster (pip install 'rotbeam-env[dask]')")
     st.set_defaults(func=cmd_study)
     se = sub.add_parser("sensitivity", help="first-order and total Sobol indices (SALib) of a study's variables")
     se.add_argument("study", help="study name (configs/studies/NAME.yaml) or a study file")
-    se.add_argument(
-        "--samples", type=int, default=128, help="Sobol' base samples N (N (d + 2) simulations; default 128)"
-    )
+    se.add_argument("--samples", type=int, default=128, help="Sobol' base samples N (N (d + 2) simulations; default 128)")
     se.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    se.add_argument(
-        "--oat-samples",
-        type=int,
-        default=0,
-        metavar="M",
-        help="also the one-at-a-time comparison with M samples per variable",
-    )
-    se.add_argument(
-        "--json", action="store_true", help="print JSON: per quantity and variable (V1..V6) S1, ST, intervals"
-    )
+    se.add_argument("--oat-samples", type=int, default=0, metavar="M",
+                    help="also the one-at-a-time comparison with M samples per variable")
+    se.add_argument("--json", action="store_true", help="print JSON: per quantity and variable (V1..V6) S1, ST, intervals")
     se.set_defaults(func=cmd_sensitivity)
     r = sub.add_parser("report", help="re-plot a study results folder from its saved data")
     r.add_argument("dir", help="results folder written by rotbeam study")
     r.set_defaults(func=cmd_report)
-    ev = sub.add_parser(
-        "evaluate",
-        help="run a policy for many episodes of an environment: metrics with 95 %% intervals",
-        description="Run a policy for N episodes of a registered environment (episode i seeded S + i, "
-        "stepped B at a time) and report each metric's mean with its 95 %% confidence interval "
-        "(Student t, over the non-diverged episodes). Policies: rotbeam evaluate --list-policies.",
-    )
-    ev.add_argument(
-        "--list-policies", action="store_true", help="list the registered policies, one a line, name first, and exit"
-    )
+    ev = sub.add_parser("evaluate", help="run a policy for many episodes of an environment: metrics with 95 %% intervals",
+                        description="Run a policy for N episodes of a registered environment (episode i seeded S + i, "
+                        "stepped B at a time) and report each metric's mean with its 95 %% confidence interval "
+                        "(Student t, over the non-diverged episodes). Policies: rotbeam evaluate --list-policies.")
+    ev.add_argument("--list-policies", action="store_true",
+                    help="list the registered policies, one a line, name first, and exit")
     ev.add_argument("--env", metavar="ID", help="registered environment id, e.g. rotbeam_env/SlewFlexible-v1")
-    ev.add_argument(
-        "--policy",
-        metavar="NAME_OR_PATH",
-        help="a registered policy (rule laws eq38, eq39, cycloidal, bangbang, zv, zvd; the baseline lqr; "
-        "shipped learned ones such as slew-flexible-ppo: see --list-policies) or the path of a saved "
-        "run folder written by rotbeam train",
-    )
+    ev.add_argument("--policy", metavar="NAME_OR_PATH",
+                    help="a registered policy (rule laws eq38, eq39, cycloidal, bangbang, zv, zvd; the baseline lqr; "
+                    "shipped learned ones such as slew-flexible-ppo: see --list-policies) or the path of a saved "
+                    "run folder written by rotbeam train")
     ev.add_argument("--episodes", type=int, metavar="N", help="number of episodes (episode i is seeded S + i)")
     ev.add_argument("--seed", type=int, metavar="S", help="seed of episode 0")
-    ev.add_argument(
-        "--batch",
-        type=int,
-        default=64,
-        metavar="B",
-        help="episodes stepped together (default 64; results do not depend on it)",
-    )
-    ev.add_argument(
-        "--out", default=None, metavar="DIR", help="write metrics.json, episodes.npz and tip_bands.png into DIR"
-    )
-    ev.add_argument(
-        "--json",
-        action="store_true",
-        help="print JSON: per metric mean, ci_low, ci_high (Student t, non-diverged episodes); counts, env, policy, seed",
-    )
+    ev.add_argument("--batch", type=int, default=64, metavar="B",
+                    help="episodes stepped together (default 64; results do not depend on it)")
+    ev.add_argument("--out", default=None, metavar="DIR", help="write metrics.json, episodes.npz and tip_bands.png into DIR")
+    ev.add_argument("--json", action="store_true",
+                    help="print JSON: per metric mean, ci_low, ci_high (Student t, non-diverged episodes); counts, env, policy, seed")
     ev.set_defaults(func=cmd_evaluate)
     _plugin_commands(sub)
     return p

@@ -9,13 +9,12 @@ import numbers
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, ClassVar, Literal, Union
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
 __all__ = ["ConfigError", "Config", "BeamConfig", "BoxSection", "DirectSection", "SectionConfig", "SECTION_TYPES",
-           "HubConfig", "DampingConfig", "ModelConfig", "IntegratorConfig", "PayloadConfig", "load_config",
-           "apply_overrides", "section_properties"]
+           "HubConfig", "DampingConfig", "ModelConfig", "IntegratorConfig", "PayloadConfig", "section_properties"]
 
 _IO_NAMES = ("apply_overrides", "load_config")  # defined in rotbeam_env.config_io, which builds a Config
 
@@ -96,7 +95,10 @@ _count = _number(">= 1", lambda x: x >= 1, integer=True)
 
 def _material(key: str, value: Any) -> str | Mapping[str, float]:
     """A library name (kept as given) or a ply mapping (kept as read-only floats), checked by get_material."""
-    from rotbeam_env.section.materials import Ply, get_material  # imported here: the ply library lives in its own module
+    from rotbeam_env.section.materials import (  # imported here: the ply library lives in its own module
+        Ply,
+        get_material,
+    )
 
     try:
         ply = get_material(value, key=key)
@@ -187,7 +189,7 @@ class DirectSection:
             _fix(self, name, _nonnegative)
 
 
-SectionConfig = Union[BoxSection, DirectSection]
+SectionConfig = BoxSection | DirectSection
 SECTION_TYPES: dict[str, type] = {"box": BoxSection, "direct": DirectSection}
 _spring = _number("> 0", lambda x: x > 0, ("auto", "rigid"))
 
@@ -364,7 +366,9 @@ def section_properties(cfg: Config | SectionConfig, batch: Mapping[str, np.ndarr
     array (S,)}, which replace the configured ones: then one SectionProperties of arrays (S,),
     the S sections computed together (as S configs with those values would give them; each value
     checked with a message naming the key and the sample)."""
-    from rotbeam_env.section import constants as sec  # imported here so the configuration does not depend on the section code
+    from rotbeam_env.section import (
+        constants as sec,  # imported here so the configuration does not depend on the section code
+    )
     from rotbeam_env.section.materials import get_material
 
     part = cfg.section if isinstance(cfg, Config) else cfg

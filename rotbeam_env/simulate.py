@@ -2,6 +2,7 @@
 
 Batch: k_v, k_theta, alpha (B,) and a law of batch size B; scalars broadcast.
 """
+
 from __future__ import annotations
 
 import sys
@@ -41,7 +42,9 @@ def model_from_config(config: Config, sections=None) -> BeamModel:
     if rigid and not (hub.k_v == "rigid" and hub.k_theta == "rigid"):
         from rotbeam_env.config import ConfigError
 
-        raise ConfigError("hub.k_v and hub.k_theta must both be 'rigid' or neither (a rigid hub removes v(0) and theta(0))")
+        raise ConfigError(
+            "hub.k_v and hub.k_theta must both be 'rigid' or neither (a rigid hub removes v(0) and theta(0))"
+        )
     return build_model(
         sections=section_properties(config) if sections is None else sections,
         length=config.beam.length,
@@ -72,12 +75,17 @@ def step_size(config: Config, dt_out: float) -> float:
 
 def probes(model: BeamModel) -> dict:
     """The measured signals: tip displacements (beam frame) and tip lateral velocity."""
+
     def row(i):
         r = np.zeros(model.n)
         r[i] = 1.0
         return r
 
-    return {"tip_v": (row(model.tip_v), "disp"), "tip_u": (row(model.tip_u), "disp"), "tip_v_dot": (row(model.tip_v), "vel")}
+    return {
+        "tip_v": (row(model.tip_v), "disp"),
+        "tip_u": (row(model.tip_u), "disp"),
+        "tip_v_dot": (row(model.tip_v), "vel"),
+    }
 
 
 @dataclass
@@ -170,7 +178,9 @@ def simulate(
     alpha = np.broadcast_to(np.asarray(config.beam.clamp_angle if alpha is None else alpha, float), (B,))
     for name, val in (("k_v", k_v), ("k_theta", k_theta)):
         if not model.rigid_hub and not (np.all(np.isfinite(val)) and np.all(val > 0)):
-            raise ValueError(f"hub.{name} = {val[~(np.isfinite(val) & (val > 0))][0]} is not admissible: must be a finite number > 0")
+            raise ValueError(
+                f"hub.{name} = {val[~(np.isfinite(val) & (val > 0))][0]} is not admissible: must be a finite number > 0"
+            )
     h = step_size(config, dt_out)
     t_out = dt_out * np.arange(int(np.floor(t_end / dt_out + 1e-9)) + 1)
     n_steps = int(np.ceil(t_end / h - 1e-6))
@@ -188,8 +198,13 @@ def simulate(
         part = model.take(idx)  # (a per-sample model: the chunk's samples)
         system = modal_system(part, k_v[idx], k_theta[idx], alpha[idx], tuple(config.damping.zeta))
         stepper = Stepper(
-            model=part, system=system, law=law.take(idx), h=h, rtol=config.integrator.rtol,
-            max_fixed_point=config.integrator.max_iter, probes=probes(model),
+            model=part,
+            system=system,
+            law=law.take(idx),
+            h=h,
+            rtol=config.integrator.rtol,
+            max_fixed_point=config.integrator.max_iter,
+            probes=probes(model),
         )
         first = stepper.probe_now()
         out = stepper.advance(t_end, t_out[1:], callback=(lambda s: bar.update(idx.size)) if bar else None)
@@ -220,19 +235,39 @@ def simulate(
     stat = lambda name: np.concatenate([getattr(s.stats, name) for s in steppers])  # noqa: E731
     total = lambda name: int(sum(getattr(s.stats, name) for s in steppers))  # noqa: E731
     sim = Simulation(
-        t=t_out, tip_v=out[..., 0], tip_u=out[..., 1], tip_v_dot=out[..., 2],
-        psi=np.asarray(psi), psi_dot=np.asarray(psi_dot), psi_ddot=np.asarray(psi_ddot),
-        failed=failed, diverged=diverged, t_fail=t_fail,
-        max_slope=stat("max_slope"), max_rotation=stat("max_rotation"), q_norm2_integral=stat("q_norm2_integral"),
-        wall_s=wall, steps=steppers[0].stats.steps, dt=h,
-        meta={"substeps": total("substeps"), "evaluations": total("evaluations"), "kernel_load_s": load_s,
-              "newton_sample_steps": total("newton_samples"), "jacobians": total("jacobians"),
-              "retried_sample_steps": total("retries"), "valid_slope_limit": VALID_SLOPE, "workers": len(chunks)},
+        t=t_out,
+        tip_v=out[..., 0],
+        tip_u=out[..., 1],
+        tip_v_dot=out[..., 2],
+        psi=np.asarray(psi),
+        psi_dot=np.asarray(psi_dot),
+        psi_ddot=np.asarray(psi_ddot),
+        failed=failed,
+        diverged=diverged,
+        t_fail=t_fail,
+        max_slope=stat("max_slope"),
+        max_rotation=stat("max_rotation"),
+        q_norm2_integral=stat("q_norm2_integral"),
+        wall_s=wall,
+        steps=steppers[0].stats.steps,
+        dt=h,
+        meta={
+            "substeps": total("substeps"),
+            "evaluations": total("evaluations"),
+            "kernel_load_s": load_s,
+            "newton_sample_steps": total("newton_samples"),
+            "jacobians": total("jacobians"),
+            "retried_sample_steps": total("retries"),
+            "valid_slope_limit": VALID_SLOPE,
+            "workers": len(chunks),
+        },
     )
     if not sim.valid[~sim.failed].all():
         warnings.warn(
             f"largest slope {sim.max_slope.max():.3g} rad / rotation {sim.max_rotation.max():.3g} rad exceeds the "
             f"validated range ({VALID_SLOPE} rad, about 1 % tip deflection): the moderate-rotation model is too "
-            "stiff there (docs/model.md)", ValidityWarning, stacklevel=2,
+            "stiff there (docs/model.md)",
+            ValidityWarning,
+            stacklevel=2,
         )
     return sim

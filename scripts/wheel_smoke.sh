@@ -107,7 +107,7 @@ import json, sys
 data = json.load(open(sys.argv[1]))
 c = data["counts"]
 assert data["policy"] == "slew-flexible-ppo" and c["episodes"] == 4, data
-assert c["diverged"] == 0 and c["success"] == 4, c  # it reaches the target at rest (tests/test_shipped_policy.py)
+assert c["diverged"] == 0 and c["success"] == 4, c  # it reaches the target at rest (tests/agents/test_shipped_policy.py)
 print(f"{c['episodes']} episodes, {c['success']} succeeded; residual RMS {data['residual_rms']['mean']:.3e} m")
 EOF
 test -s "$tmp/eval/metrics.json"

@@ -15,7 +15,7 @@ from rotbeam_env.section.constants import direct_section
 # (exact cantilever frequency equations, static beam formulas, Green-Lagrange strain energy, Southwell
 # coefficients), never a number produced by the package itself.
 
-# The paper's beam (physics.md §3.2, {0/0/0/0}): the box section of load_config() defaults.
+# The paper's beam (docs/model.md, {0/0/0/0}): the box section of load_config() defaults.
 PAPER = section_properties(load_config())
 # Its Euler-Bernoulli counterpart: same EA, EI, rhoA; no shear flexibility, no rotary inertia.
 EB = direct_section(EA=PAPER.EA, EI=PAPER.EI, GAs=math.inf, rhoA=PAPER.rhoA, rhoI=0.0, EI4=PAPER.EI4)

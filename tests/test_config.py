@@ -140,7 +140,7 @@ def test_section_type_switch_by_overrides():
 
 
 def test_section_properties():
-    p = section_properties(Config())  # physics.md §3.2, {0/0/0/0}
+    p = section_properties(Config())  # docs/model.md, {0/0/0/0}
     assert p.EA == pytest.approx(2.304e7, rel=1e-4) and p.EI == pytest.approx(2593.92, rel=1e-4)
     assert p.GAs == pytest.approx(4.6095e5, rel=1e-4) and p.rhoA == pytest.approx(0.22224, rel=1e-4)
     k = section_properties(load_config(CONFIGS / "kane.yaml").section)

@@ -5,7 +5,7 @@
 # The payload is drawn per episode, m_p ~ U[0, 0.4] kg (0 to about the beam's own mass), and is not
 # observed: the first bending frequency falls from 2.12 Hz (no payload) to 0.93 Hz (0.4 kg), a factor
 # 2.28 (fem.modal on the non-rotating arm, hub springs at their means; the clamped Euler-Bernoulli
-# beam with the same tip body gives 2.284: tests/test_slew_payload.py).
+# beam with the same tip body gives 2.284: tests/envs/test_slew_payload.py).
 # The manoeuvre time follows the drawn target: T0 = T0_ratio x 2 sqrt(psi0 / max_accel), T0_ratio in
 # [1.2, 1.8], so the acceleration limit binds (a smooth profile needs pi/2 / T0_ratio^2 of it).
 name: SlewPayload-v0

@@ -1,9 +1,10 @@
 """Compiled pieces of the environment's step (numba): an interval's bookkeeping and the observations.
 
-Each mirrors a numpy branch of `core.Core` that stays the reference (tests/test_kernels.py holds
+Each mirrors a numpy branch of `core.Core` that stays the reference (tests/solver/test_kernels.py holds
 them equal); they are used where the integrator's kernels are. Shapes: B episodes, m recorded
 instants of an interval.
 """
+
 from __future__ import annotations
 
 import math
@@ -15,9 +16,34 @@ from rotbeam_env.solver.compiled.jit import jit as _jit
 
 # -- the environment's bookkeeping of an interval (core.Core._interval_end) -------------------------
 @_jit()
-def interval_end(rec, t0, offsets, T0, settle, max_v, failed, failed_before, diverged, signals, peak_tip, peak_strain,
-                 res_sq, res_time, res_peak, max_abs, newly, target, psi0, w0, accel, tol_v, tol_e, allow, settled,
-                 violations):
+def interval_end(
+    rec,
+    t0,
+    offsets,
+    T0,
+    settle,
+    max_v,
+    failed,
+    failed_before,
+    diverged,
+    signals,
+    peak_tip,
+    peak_strain,
+    res_sq,
+    res_time,
+    res_peak,
+    max_abs,
+    newly,
+    target,
+    psi0,
+    w0,
+    accel,
+    tol_v,
+    tol_e,
+    allow,
+    settled,
+    violations,
+):
     """core.Core._interval_end per episode, in place: rec (m, B, 3) the interval's recorded
     instants at t0 (B,) + offsets (m,); divergence flags, the end signals (B, 3) and the running
     metrics (B,): peaks during the manoeuvre (t <= T0), the residual's sum of squares, count and
@@ -63,8 +89,27 @@ def interval_end(rec, t0, offsets, T0, settle, max_v, failed, failed_before, div
 
 # -- the environment's observations (core.Core.observe) ----------------------------------------------
 @_jit()
-def observe(idx, target, psi, omega, T0, t, signals, signal_scales, obs_task, last_action, psi_s, rate_s, T_s,
-            noise_cols, noise_std, noise, extra, bound, out):
+def observe(
+    idx,
+    target,
+    psi,
+    omega,
+    T0,
+    t,
+    signals,
+    signal_scales,
+    obs_task,
+    last_action,
+    psi_s,
+    rate_s,
+    T_s,
+    noise_cols,
+    noise_std,
+    noise,
+    extra,
+    bound,
+    out,
+):
     """core.Core.observe's arithmetic for the episodes idx into out (len(idx), 9 + e) float32: the
     measured entries scaled to order one, the entries extra (B, e) after them (the tip acceleration,
     the "full" mode's), the noise rows (len(idx), k) added to the columns noise_cols (k = 0: none);

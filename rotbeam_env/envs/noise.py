@@ -7,7 +7,7 @@ stream, so row j of a block is exactly the j-th draw that one-by-one calls would
 Before anything else draws from a generator (a reset's parameters and impulse), `sync` puts it
 where one-by-one draws would have left it: back to the state the block started from, then
 forward by the rows used. So every number, the noise and every later draw, is the same as with
-one draw per observation (tests/test_env.py).
+one draw per observation (tests/envs/test_env.py).
 """
 
 from __future__ import annotations

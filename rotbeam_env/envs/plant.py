@@ -6,6 +6,7 @@ Stepper with the `hold` law (its time origin reset to 0 every interval: Eq. 28 d
 only through the law). Samples are episodes: each has its own springs, clamping angle and, when
 section or payload keys are random, its own section and tip payload (the model is then built per sample).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -15,8 +16,8 @@ from rotbeam_env.envs.config import EnvConfig
 from rotbeam_env.fem import assembly, element
 from rotbeam_env.fem.model import BeamModel, build_model
 from rotbeam_env.laws import ConstantAcceleration
-from rotbeam_env.solver.arrays import matvec
 from rotbeam_env.simulate import DT_AUTO, model_from_config
+from rotbeam_env.solver.arrays import matvec
 from rotbeam_env.solver.stepper import Stepper, modal_system
 
 #: Probe names, in the order of the Stepper's probe axis.
@@ -68,12 +69,21 @@ class Plant:
         row = root_strain_row(model, cfg.plant)
         tip = np.zeros(model.n)
         tip[model.tip_v] = 1.0
-        probes = {"tip_v": (tip, "disp"), "tip_v_dot": (tip, "vel"),
-                  "root_strain": (row if self.per_sample else row[0], "disp")}
+        probes = {
+            "tip_v": (tip, "disp"),
+            "tip_v_dot": (tip, "vel"),
+            "root_strain": (row if self.per_sample else row[0], "disp"),
+        }
         zero = np.zeros(self.B)
-        self.stepper = Stepper(model=model, system=self._system(model, params), law=self._hold(zero, zero, zero),
-                               h=self.h, rtol=cfg.plant.integrator.rtol, max_fixed_point=cfg.plant.integrator.max_iter,
-                               probes=probes)
+        self.stepper = Stepper(
+            model=model,
+            system=self._system(model, params),
+            law=self._hold(zero, zero, zero),
+            h=self.h,
+            rtol=cfg.plant.integrator.rtol,
+            max_fixed_point=cfg.plant.integrator.max_iter,
+            probes=probes,
+        )
         self.psi = np.zeros(self.B)  # hub angle [rad]
         self.omega = np.zeros(self.B)  # hub rate [rad/s]
         self.accel = np.zeros(self.B)  # held hub acceleration [rad/s^2]
@@ -87,14 +97,27 @@ class Plant:
         sections = section_properties(self.cfg.plant, {k: params[k] for k in self.cfg.section_keys})
         p = self.cfg.plant
         rigid = p.hub.k_v == "rigid"
-        return build_model(sections=sections, length=p.beam.length, hub_radius=p.beam.hub_radius,
-                           n_elem=p.beam.elements, rigid_hub=rigid, nonlinear=p.model.nonlinear, strain=p.model.strain,
-                           membrane=p.model.membrane, payload_mass=params.get("payload.mass", p.payload.mass),
-                           payload_inertia=params.get("payload.inertia", p.payload.inertia))
+        return build_model(
+            sections=sections,
+            length=p.beam.length,
+            hub_radius=p.beam.hub_radius,
+            n_elem=p.beam.elements,
+            rigid_hub=rigid,
+            nonlinear=p.model.nonlinear,
+            strain=p.model.strain,
+            membrane=p.model.membrane,
+            payload_mass=params.get("payload.mass", p.payload.mass),
+            payload_inertia=params.get("payload.inertia", p.payload.inertia),
+        )
 
     def _system(self, model: BeamModel, params: dict[str, np.ndarray]):
-        return modal_system(model, params["hub.k_v"], params["hub.k_theta"], params["beam.clamp_angle"],
-                            tuple(self.cfg.plant.damping.zeta))
+        return modal_system(
+            model,
+            params["hub.k_v"],
+            params["hub.k_theta"],
+            params["beam.clamp_angle"],
+            tuple(self.cfg.plant.damping.zeta),
+        )
 
     @staticmethod
     def _hold(psi, omega, accel):

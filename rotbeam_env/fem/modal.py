@@ -4,6 +4,7 @@ The non-rotating modes (K, M) are the basis of the exponential integrator (§10)
 frequencies are linearised about the centrifugally pre-stressed steady state (with geometric
 stiffness), optionally with the Coriolis (gyroscopic) coupling as a quadratic eigenproblem.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -59,7 +60,9 @@ def kinetic_axial_fraction(model: BeamModel, Phi: np.ndarray) -> np.ndarray:
     return num / den
 
 
-def steady_state(model: BeamModel, omega_hub: float, k_v, k_theta, alpha, *, tol: float = 1e-12, max_iter: int = 50) -> np.ndarray:
+def steady_state(
+    model: BeamModel, omega_hub: float, k_v, k_theta, alpha, *, tol: float = 1e-12, max_iter: int = 50
+) -> np.ndarray:
     """Relative equilibrium at constant hub speed: (K - Omega^2 M_c) q + f_nl(q) = Omega^2 f_A; (B, n).
 
     M_c = `fem.model.spin_mass` (M, less its rotary part for the co-rotational energy). Newton on the
@@ -109,7 +112,9 @@ def rotating_frequencies(
             Mb = model.M[min(b, model.M.shape[0] - 1)]
             Gb = model.G[min(b, model.G.shape[0] - 1)]
             n = Mb.shape[0]
-            Aa = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(Mb, KT[b]), np.linalg.solve(Mb, omega_hub * Gb)]])
+            Aa = np.block(
+                [[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(Mb, KT[b]), np.linalg.solve(Mb, omega_hub * Gb)]]
+            )
             lam = scipy.linalg.eigvals(Aa)
             w = np.sort(np.abs(lam.imag[lam.imag > 0]))
             out.append(w[:n] / (2 * np.pi))

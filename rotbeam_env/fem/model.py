@@ -6,6 +6,7 @@
 rigid hub). Shapes: S is 1 or the batch size when the section itself varies per sample; B is
 the batch of samples; n the number of free dofs.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -68,7 +69,12 @@ class BeamModel:
         idx = np.asarray(idx)
         k = self.constants
         return dataclasses.replace(
-            self, M=self.M[idx], K0=self.K0[idx], G=self.G[idx], rhoA=self.rhoA[idx], strain_map=self.strain_map[idx],
+            self,
+            M=self.M[idx],
+            K0=self.K0[idx],
+            G=self.G[idx],
+            rhoA=self.rhoA[idx],
+            strain_map=self.strain_map[idx],
             loads=type(self.loads)(*(a[idx] for a in self.loads)),
             constants=Constants(k.EA[idx], k.EI[idx], k.EI4[idx], k.GA[idx], k.GI[idx]),
             rotary_mass=None if self.rotary_mass is None else self.rotary_mass[idx],
@@ -127,8 +133,10 @@ def build_model(
     if membrane not in ("point", "average"):
         raise ValueError(f"model.membrane = {membrane!r} is not admissible: must be 'point' or 'average'")
     if membrane == "average" and strain != "full":
-        raise ValueError("model.membrane = 'average' needs model.strain = 'full' (the averaged term is the full "
-                         "membrane energy (EA/2) eps^2)")
+        raise ValueError(
+            "model.membrane = 'average' needs model.strain = 'full' (the averaged term is the full "
+            "membrane energy (EA/2) eps^2)"
+        )
     sec = _stack(sections)
     m_p, J_p = tip_body.admissible(payload_mass, payload_inertia)
     S = sec["EA"].size
@@ -144,14 +152,16 @@ def build_model(
     Ke = element.element_stiffness(sf, w, Le, sec["EA"], sec["EI"], sec["GAs"])
     Ge = element.element_gyroscopic(sf, w, Le, sec["rhoA"])
     K_full = assembly.matrix(Ke, n_elem)
-    M_full, G_full = tip_body.add_to_matrices(assembly.matrix(Me, n_elem), assembly.matrix(Ge, n_elem),
-                                              n_elem, m_p, J_p)
+    M_full, G_full = tip_body.add_to_matrices(
+        assembly.matrix(Me, n_elem), assembly.matrix(Ge, n_elem), n_elem, m_p, J_p
+    )
     k_auto = 100.0 * float(np.max(np.diagonal(K_full, axis1=-2, axis2=-1)))
     free = assembly.free_dofs(n_elem, rigid_hub)
     sub = np.ix_(free, free)
     loads_e = element.element_loads(sf, xi, w, Le, n_elem, sec["rhoA"], sec["rhoI"])
-    loads_full = tip_body.add_to_loads(element.LoadBasis(*(assembly.vector(f, n_elem) for f in loads_e)),
-                                       n_elem, length, m_p, J_p)
+    loads_full = tip_body.add_to_loads(
+        element.LoadBasis(*(assembly.vector(f, n_elem) for f in loads_e)), n_elem, length, m_p, J_p
+    )
     loads = element.LoadBasis(*(f[:, free] for f in loads_full))
     eb = bool(np.isinf(sec["GAs"]).all())
     shear = np.where(np.isinf(sec["GAs"]), 0.0, sec["GAs"])
@@ -181,7 +191,9 @@ def build_model(
         # psi'^2 J22rho theta (J_p theta) term, so its spin softening omits the rotary part of M (spin_mass)
         rotary_mass=tip_body.add_to_rotary(
             assembly.matrix(element.element_mass(sf, w, Le, 0.0 * sec["rhoA"], sec["rhoI"]), n_elem), n_elem, J_p
-        )[(slice(None),) + sub] if strain == "corotational" else None,
+        )[(slice(None),) + sub]
+        if strain == "corotational"
+        else None,
     )
 
 

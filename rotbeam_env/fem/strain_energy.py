@@ -112,10 +112,5 @@ def hessian(s: np.ndarray, k: Constants, quartic: bool) -> np.ndarray:
         hbb = hbb + 1.5 * k.EI4 * b**2 + 0.5 * k.EI * (3.0 * a**2 + c**2) + k.GI * t**2
         hbt = hbt + 2.0 * k.GI * t * b
         htt = htt + k.GA * a**2 + k.GI * b**2
-    rows = [
-        [haa, hac, hab, hat],
-        [hac, hcc, hcb, hct],
-        [hab, hcb, hbb, hbt],
-        [hat, hct, hbt, htt],
-    ]
+    rows = [[haa, hac, hab, hat], [hac, hcc, hcb, hct], [hab, hcb, hbb, hbt], [hat, hct, hbt, htt]]
     return np.stack([np.stack(r, axis=-2) for r in rows], axis=-3)

@@ -142,14 +142,7 @@ def box_section(
 
 
 def direct_section(
-    *,
-    EA: float,
-    EI: float,
-    GAs: float,
-    rhoA: float,
-    rhoI: float,
-    EI4: float = 0.0,
-    GI: float = 0.0,
+    *, EA: float, EI: float, GAs: float, rhoA: float, rhoI: float, EI4: float = 0.0, GI: float = 0.0
 ) -> SectionProperties:
     """Section constants given directly (units as in `SectionProperties`; GAs = math.inf for
     Euler-Bernoulli). EI4 and GI only enter the quartic terms of the `full` energy (Eq. 14)."""

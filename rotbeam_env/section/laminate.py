@@ -9,13 +9,7 @@ import numpy as np
 
 from rotbeam_env.section.materials import Ply, admissible_number
 
-__all__ = [
-    "reduced_stiffness",
-    "transformed_stiffness",
-    "laminate_abd",
-    "WallModuli",
-    "closed_section_wall",
-]
+__all__ = ["reduced_stiffness", "transformed_stiffness", "laminate_abd", "WallModuli", "closed_section_wall"]
 
 # Voigt order everywhere: (xx, ss, xs) in the wall frame, (11, 22, 66) in the ply frame.
 

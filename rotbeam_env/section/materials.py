@@ -95,7 +95,7 @@ class Ply:
 
 MATERIALS: dict[str, Ply] = {
     # Graphite/epoxy of the paper's numerical studies (Piovan & Sampaio, §5).
-    "AS4/3501": Ply(E1=144e9, E2=9.65e9, G12=4.14e9, nu12=0.3, rho=1389.0),
+    "AS4/3501": Ply(E1=144e9, E2=9.65e9, G12=4.14e9, nu12=0.3, rho=1389.0)
 }
 
 _PLY_KEYS = tuple(f.name for f in fields(Ply))

@@ -1,4 +1,5 @@
 """Small batched array helpers shared by the integrator's modules."""
+
 from __future__ import annotations
 
 import numpy as np

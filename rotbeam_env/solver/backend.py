@@ -4,6 +4,7 @@ The one module of the numpy side that reaches into `solver.compiled`: it makes a
 compiled stepper (`compiled.bridge.CompiledStepper`) and answers what the rest of the package
 asks about the compiled path (enabled, loaded, cached, the threads a batch is shared out over).
 """
+
 from __future__ import annotations
 
 import os
@@ -50,13 +51,19 @@ def use_compiled(kernel: str, model=None) -> bool:
         raise ValueError("Stepper.kernel: 'numba' asked for, but numba is not importable")
     if model is not None and model.nonlinear and model.strain == "corotational":
         if kernel == "numba":
-            raise ValueError("Stepper.kernel: 'numba' asked for, but model.strain = 'corotational' runs on the "
-                             "numpy path only (use kernel 'auto' or 'numpy')")
+            raise ValueError(
+                "Stepper.kernel: 'numba' asked for, but model.strain = 'corotational' runs on the "
+                "numpy path only (use kernel 'auto' or 'numpy')"
+            )
         return False
     use = kernel == "numba" or (kernel == "auto" and compiled_enabled())
     if use and not _NOTICE_GIVEN and sys.stderr.isatty() and not compiled_cached():
-        print("rotbeam_env: compiling the integrator's kernels (first run on this machine: about a minute; "
-              "cached afterwards)", file=sys.stderr, flush=True)
+        print(
+            "rotbeam_env: compiling the integrator's kernels (first run on this machine: about a minute; "
+            "cached afterwards)",
+            file=sys.stderr,
+            flush=True,
+        )
         _NOTICE_GIVEN = True
     return use
 
@@ -66,6 +73,12 @@ def compiled_stepper(stepper, required: bool = False) -> bridge.CompiledStepper:
     `required`: asked for explicitly (Stepper.compiled = True), so numba must be importable."""
     if required and not AVAILABLE:
         raise ValueError("Stepper.compiled: True asked for, but numba is not importable")
-    return bridge.CompiledStepper(stepper.model, stepper.system, stepper.props, stepper.dense,
-                                  max_fixed_point=stepper.max_fixed_point, rtol=stepper.rtol,
-                                  max_newton=stepper.max_newton)
+    return bridge.CompiledStepper(
+        stepper.model,
+        stepper.system,
+        stepper.props,
+        stepper.dense,
+        max_fixed_point=stepper.max_fixed_point,
+        rtol=stepper.rtol,
+        max_newton=stepper.max_newton,
+    )

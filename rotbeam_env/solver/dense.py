@@ -4,6 +4,7 @@ The same exact propagators as the step, with rho interpolated linearly between t
 values, give the state at every requested output instant (not interpolation between steps).
 Shapes: B samples, n modes, k re-linearised low modes, n_p probes, m output offsets.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple

@@ -6,6 +6,7 @@ reused while it contracts the residual by 4 per iteration, and refreshed where i
 (strongly non-linear steps: the Kane spin-up, slender beams); the converged r1 is the same,
 only the cost of the tangent is saved.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple

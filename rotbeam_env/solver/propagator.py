@@ -12,6 +12,7 @@ Taylor series with scaling and squaring, vectorised over every mode of every sam
 scaled state (omega eta, eta'), where A = [[0, omega], [-omega, -c]] is nearly normal even for the
 stiff hub-spring modes (omega ~ 4e6 rad/s), so the squaring phase loses no accuracy.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -36,7 +37,7 @@ def _expm(Z: np.ndarray) -> np.ndarray:
     """exp of a stack of small matrices (..., k, k) by scaled Taylor series and squaring."""
     norm = np.abs(Z).sum(axis=-2).max(axis=-1)  # 1-norm per matrix
     s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.5))).astype(int)
-    Zs = Z / (2.0 ** s)[..., None, None]
+    Zs = Z / (2.0**s)[..., None, None]
     eye = np.broadcast_to(np.eye(Z.shape[-1]), Z.shape)
     out = eye.copy()
     term = eye.copy()
@@ -136,12 +137,7 @@ def _propagate(sigma: np.ndarray, k_over_sigma: np.ndarray, c: np.ndarray, tau) 
     ramp = np.stack([F[..., 0, 3] / sigma, F[..., 1, 3]], axis=-1) * tau[..., None]
     P2 = tau[..., None] * P0 - ramp
     return Propagator(
-        E00=F[..., 0, 0],
-        E01=F[..., 0, 1] / sigma,
-        E10=F[..., 1, 0] * sigma,
-        E11=F[..., 1, 1],
-        P0=P0,
-        P2=P2,
+        E00=F[..., 0, 0], E01=F[..., 0, 1] / sigma, E10=F[..., 1, 0] * sigma, E11=F[..., 1, 1], P0=P0, P2=P2
     )
 
 

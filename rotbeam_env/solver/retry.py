@@ -10,6 +10,7 @@ a half that fails again is halved again (MAX_HALVINGS in all), and a sample that
 stays failed, as before. The halves run on the numpy path whatever the kernel and the batch size,
 so that both paths, and a sample in any batch, retry alike.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -8,6 +8,7 @@ In the mass-normalised modes q = Phi eta (docs/integrator.md, "The scheme"),
 where the last term gives back the part psi'^2 (g - 1) eta of the k low modes that the step moved
 into their propagators (`state.LowModes`). Shapes: B samples, n modes, nf free dofs.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,5 @@
 """Replacing samples of a running Stepper by new plants at rest (the resets of a vector environment)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,8 +25,9 @@ def replace_model_rows(model: BeamModel, idx, new: BeamModel, B: int) -> None:
         getattr(model.constants, name)[idx] = getattr(new.constants, name)
 
 
-def replace_plants(system: ModalSystem, model: BeamModel, idx, new_system: ModalSystem,
-                   new_model: BeamModel | None, B: int) -> None:
+def replace_plants(
+    system: ModalSystem, model: BeamModel, idx, new_system: ModalSystem, new_model: BeamModel | None, B: int
+) -> None:
     """Samples idx of a modal system (and of a per-sample model, given `new_model`) set to the new
     plants' (len(idx) samples), in place."""
     for mine, new in zip(system, new_system):

@@ -6,6 +6,7 @@ the last step end, the chord Newton's matrices, the failure and validity records
 statistics. Each knows how to put samples back at rest (`reset`, for the resets of a vector
 environment).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -21,7 +22,7 @@ class ModalState:
     deta: np.ndarray
 
     @classmethod
-    def at_rest(cls, B: int, n: int) -> "ModalState":
+    def at_rest(cls, B: int, n: int) -> ModalState:
         return cls(np.zeros((B, n)), np.zeros((B, n)))
 
     def reset(self, idx) -> None:
@@ -41,7 +42,7 @@ class RhoHistory:
     has_prev: np.ndarray
 
     @classmethod
-    def starting_at(cls, r0: np.ndarray) -> "RhoHistory":
+    def starting_at(cls, r0: np.ndarray) -> RhoHistory:
         """A start with nothing to extrapolate from."""
         B = r0.shape[0]
         return cls(r0, np.zeros_like(r0), np.ones(B), np.zeros(B, bool))
@@ -113,9 +114,15 @@ class ChordState:
     LU_ok: np.ndarray
 
     @classmethod
-    def empty(cls, B: int, n: int) -> "ChordState":
-        return cls(np.zeros(B, bool), np.full((B, n, n), np.nan), np.zeros(B, bool),
-                   np.full((B, n, n), np.nan), np.zeros((B, n), np.int64), np.zeros(B, bool))
+    def empty(cls, B: int, n: int) -> ChordState:
+        return cls(
+            np.zeros(B, bool),
+            np.full((B, n, n), np.nan),
+            np.zeros(B, bool),
+            np.full((B, n, n), np.nan),
+            np.zeros((B, n), np.int64),
+            np.zeros(B, bool),
+        )
 
     def invalidate(self, idx) -> None:
         """Forget the matrices of samples idx (their state jumped: a reset, an impulse)."""
@@ -138,7 +145,7 @@ class Records:
     q_end: np.ndarray
 
     @classmethod
-    def clean(cls, B: int, nf: int) -> "Records":
+    def clean(cls, B: int, nf: int) -> Records:
         return cls(np.zeros(B, bool), np.zeros(B, bool), np.full(B, np.inf), np.zeros((B, nf)))
 
     def reset(self, idx) -> None:
@@ -162,7 +169,7 @@ class Stats:
     RECORDS = ("max_slope", "max_rotation", "q_norm2_integral")
 
     @classmethod
-    def of(cls, B: int) -> "Stats":
+    def of(cls, B: int) -> Stats:
         return cls(max_slope=np.zeros(B), max_rotation=np.zeros(B), q_norm2_integral=np.zeros(B))
 
     def reset(self, idx) -> None:

@@ -3,6 +3,7 @@ and the curvature response of the damped stiff modes (the formulas: `propagator`
 
 Shapes: B samples, n modes, the first k re-linearised (`state.LowModes`).
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -32,10 +32,11 @@ solved for: X1 = base + W rho(X1) (`substep`; docs/integrator.md).
 This is the numpy reference. Where the compiled path is on (`compiled`), the uniform steps run
 in one compiled call each (`backend` makes the compiled stepper), on the same state objects.
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -46,8 +47,7 @@ from rotbeam_env.solver.dense import DenseOutput, Probes, Step, Window
 from rotbeam_env.solver.newton import Tolerance
 from rotbeam_env.solver.retry import retry_in_halves
 from rotbeam_env.solver.rho import ModalRHS, stiffening
-from rotbeam_env.solver.state import (ChordState, HubEnd, LowModes, ModalState, Records, RhoHistory, Stats,  # noqa: F401
-                                      StepperState)
+from rotbeam_env.solver.state import ChordState, HubEnd, LowModes, ModalState, Records, RhoHistory, Stats, StepperState  # noqa: F401
 from rotbeam_env.solver.step_propagators import StepPropagators
 from rotbeam_env.solver.substep import NumpySubstep
 
@@ -83,23 +83,31 @@ class Stepper:
         # many periods is integrated exactly and only a small remainder is interpolated.
         k = int(max(1, min(n, np.sum(np.median(self.system.omega, 0) * self.h < 4.0 * np.pi))))
         low = LowModes(k, stiffening(self.model, self.system, k) - 1.0, np.zeros((B, k)))
-        self.state = StepperState(ModalState.at_rest(B, n), None, low, HubEnd(), ChordState.empty(B, n),
-                                  Records.clean(B, n), Stats.of(B))
+        self.state = StepperState(
+            ModalState.at_rest(B, n), None, low, HubEnd(), ChordState.empty(B, n), Records.clean(B, n), Stats.of(B)
+        )
         self.rhs = ModalRHS(self.model, self.system, low, self.state.stats)
         self.props = StepPropagators(self.system, k)
         self.signals = Probes(self.probes, self.system.Phi)
         self.dense = DenseOutput(self.signals, self.props, self.h)
-        self.numpy_substep = NumpySubstep(self.model, self.rhs, self.props, self.max_fixed_point,
-                                          Tolerance(self.rtol, self.max_newton))
+        self.numpy_substep = NumpySubstep(
+            self.model, self.rhs, self.props, self.max_fixed_point, Tolerance(self.rtol, self.max_newton)
+        )
         self._kernel = backend.compiled_stepper(self) if backend.use_compiled(self.kernel, self.model) else None
         self.set_law(self.law)
         self.state.hub.advance = tuple(np.array(v, float) for v in self._hub(self.t, "left"))
 
     # -- the state, by its public names ------------------------------------------------------
-    eta = property(lambda self: self.state.modal.eta, lambda self, v: setattr(self.state.modal, "eta", v),
-                   doc="(B, n) modal amplitudes")
-    deta = property(lambda self: self.state.modal.deta, lambda self, v: setattr(self.state.modal, "deta", v),
-                    doc="(B, n) modal velocities [1/s]")
+    eta = property(
+        lambda self: self.state.modal.eta,
+        lambda self, v: setattr(self.state.modal, "eta", v),
+        doc="(B, n) modal amplitudes",
+    )
+    deta = property(
+        lambda self: self.state.modal.deta,
+        lambda self, v: setattr(self.state.modal, "deta", v),
+        doc="(B, n) modal velocities [1/s]",
+    )
     failed = property(lambda self: self.state.records.failed, doc="(B,) the sample's state is frozen")
     diverged = property(lambda self: self.state.records.diverged, doc="(B,) the failure was a divergence")
     t_fail = property(lambda self: self.state.records.t_fail, doc="(B,) when a sample failed [s] (inf: it did not)")
@@ -296,7 +304,9 @@ class Stepper:
         eps = 1e-12 * max(1.0, abs(t_target))
         K = out_times.size
         # (the searches are skipped when every output lies ahead, the usual case)
-        k_next = 0 if not K or out_times[0] > self.t + eps else int(np.searchsorted(out_times, self.t + eps, side="left"))
+        k_next = (
+            0 if not K or out_times[0] > self.t + eps else int(np.searchsorted(out_times, self.t + eps, side="left"))
+        )
         t_start = self.t
         n_steps = max(int(np.ceil((t_target - t_start) / self.h - 1e-6)), 0)
         for i in range(n_steps):

@@ -7,6 +7,7 @@ extrapolating rho; solve r1 = rho(X1) by fixed point, and by chord Newton for th
 fixed point does not contract; accept the end state (or freeze a failed sample) and track it.
 Shapes: B samples, n modes, k re-linearised low modes.
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -88,8 +89,9 @@ class NumpySubstep:
         c_low = props.system.c[:, : props.k]
         if offsets is not None and abs(offsets[-1] - tau[0]) <= 1e-12:
             shape = (len(offsets),) + k_low.shape
-            low_dense = propagate_stiffness(np.broadcast_to(k_low, shape), np.broadcast_to(c_low, shape),
-                                            offsets[:, None])
+            low_dense = propagate_stiffness(
+                np.broadcast_to(k_low, shape), np.broadcast_to(c_low, shape), offsets[:, None]
+            )
             low = Propagator(*(a[-1] for a in low_dense))
         else:
             low_dense = None
@@ -151,8 +153,14 @@ class NumpySubstep:
         nwt = np.flatnonzero(~converged)
         chord.newton = chord.newton & ~moving  # (a waiting sample stays as its last step left it)
         if nwt.size:
-            eq = EndOfStep(nwt, (hub[0][nwt], hub[1][nwt]), wts.base_e[nwt], wts.base_d[nwt], wts.w1[nwt],
-                           self.props.system.omega[nwt])
+            eq = EndOfStep(
+                nwt,
+                (hub[0][nwt], hub[1][nwt]),
+                wts.base_e[nwt],
+                wts.base_d[nwt],
+                wts.w1[nwt],
+                self.props.system.omega[nwt],
+            )
             r1[nwt], ok, jacobians = chord_newton(self.rhs, eq, r_start[nwt], chord, self.tol)
             state.stats.jacobians += jacobians
             fail(state.records, nwt[~ok], t0[nwt[~ok]])

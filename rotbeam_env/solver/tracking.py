@@ -1,4 +1,5 @@
 """Failure flags and the validity record of the samples (largest slope and rotation, Eq. 37)."""
+
 from __future__ import annotations
 
 import numpy as np

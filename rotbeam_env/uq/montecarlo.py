@@ -11,7 +11,6 @@ run_monte_carlo reads as its stages: check the inputs, _plan (draw, map onto the
 into chunks, describe the run), check_manifest (resume check), _Samples.load_finished, simulate the
 missing chunks (locally or on dask workers), _result.
 """
-
 from __future__ import annotations
 
 import dataclasses
@@ -40,18 +39,8 @@ from rotbeam_env.uq.checkpoint import (
 )
 from rotbeam_env.uq.probability import ProbabilityModel
 
-__all__ = [
-    "MonteCarloResult",
-    "RunOptions",
-    "TARGETS",
-    "FORMAT_VERSION",
-    "chunk_path",
-    "check_targets",
-    "probability_spec",
-    "run_monte_carlo",
-    "simulate_chunk",
-    "simulator_arguments",
-]
+__all__ = ["MonteCarloResult", "RunOptions", "TARGETS", "FORMAT_VERSION", "chunk_path", "check_targets",
+           "probability_spec", "run_monte_carlo", "simulate_chunk", "simulator_arguments"]
 
 #: Simulator argument of each variable: ("sim", keyword of simulate) or ("law", law parameter).
 TARGETS: dict[str, tuple[str, str]] = {
@@ -121,7 +110,6 @@ class MonteCarloResult:
 
 # -- specification and manifest ------------------------------------------------------------------
 
-
 def probability_spec(probability: ProbabilityModel) -> dict:
     """Plain-dict spec of a probability model (inverse of ProbabilityModel.from_spec)."""
     out = {}
@@ -136,7 +124,6 @@ def probability_spec(probability: ProbabilityModel) -> dict:
 
 
 # -- the run: options, plan, resume, chunks, result ------------------------------------------------
-
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class RunOptions:
@@ -186,10 +173,8 @@ def check_targets(law_name: str, names) -> None:
     for name in names:
         kind, target = TARGETS[name]
         if kind == "law" and target not in law_cls.param_names:
-            raise ValueError(
-                f"variable {name} ({target}) is not a parameter of law {law_name!r} "
-                f"(its parameters: {', '.join(law_cls.param_names)})"
-            )
+            raise ValueError(f"variable {name} ({target}) is not a parameter of law {law_name!r} "
+                             f"(its parameters: {', '.join(law_cls.param_names)})")
 
 
 def simulator_arguments(config: Config, model, law_name: str, law_fixed: Mapping, names, params: np.ndarray):
@@ -209,22 +194,12 @@ def simulator_arguments(config: Config, model, law_name: str, law_fixed: Mapping
         (sim_args if kind == "sim" else law_args)[target] = params[:, j].copy()
     missing = [p for p in LAWS[law_name].param_names if p not in law_args]
     if missing:
-        raise ValueError(
-            f"law {law_name!r}: parameters {missing} are neither in law_fixed nor in the probability model"
-        )
+        raise ValueError(f"law {law_name!r}: parameters {missing} are neither in law_fixed nor in the probability model")
     return sim_args, law_args
 
 
-def simulate_chunk(
-    config_dict: dict,
-    law_name: str,
-    law_args: dict,
-    sim_args: dict,
-    t_end: float,
-    dt_out: float,
-    params: np.ndarray,
-    model=None,
-) -> dict:
+def simulate_chunk(config_dict: dict, law_name: str, law_args: dict, sim_args: dict, t_end: float, dt_out: float,
+                   params: np.ndarray, model=None) -> dict:
     """Simulate one chunk of samples; a pure function of its arguments (shipped to dask workers as is).
 
     Returns the chunk record: t (K,), tip_v (n, K), params, and the per-sample scalars.
@@ -233,24 +208,12 @@ def simulate_chunk(
     model = model if model is not None else model_from_config(config)
     n = params.shape[0]
     law = law_from_spec(law_name, law_args, batch_size=n)
-    sim = simulate(
-        config,
-        law,
-        t_end,
-        dt_out,
-        k_v=sim_args["k_v"],
-        k_theta=sim_args["k_theta"],
-        alpha=sim_args["alpha"],
-        model=model,
-        progress=False,
-    )
+    sim = simulate(config, law, t_end, dt_out, k_v=sim_args["k_v"], k_theta=sim_args["k_theta"],
+                   alpha=sim_args["alpha"], model=model, progress=False)
     tv = np.ascontiguousarray(sim.tip_v.T, dtype=np.float64)  # (n, K)
     return {
-        "t": np.asarray(sim.t, float),
-        "tip_v": tv,
-        "params": params,
-        "failed": np.asarray(sim.failed, bool),
-        "max_slope": np.asarray(sim.max_slope, float),
+        "t": np.asarray(sim.t, float), "tip_v": tv, "params": params,
+        "failed": np.asarray(sim.failed, bool), "max_slope": np.asarray(sim.max_slope, float),
         "q_norm2_integral": np.asarray(sim.q_norm2_integral, float),
         "peak_tip_v": np.fmax.reduce(np.abs(tv), axis=1),
     }
@@ -279,36 +242,17 @@ class _Plan:
         return spec["config"], spec["law"]["name"], law, sim, spec["t_end"], spec["dt_out"], self.params[a:b]
 
 
-def _plan(
-    config: Config,
-    law_name: str,
-    law_fixed: dict,
-    probability: ProbabilityModel,
-    *,
-    n_samples: int,
-    seed: int,
-    t_end: float,
-    dt_out: float,
-    method: str,
-    chunk_size: int,
-) -> _Plan:
+def _plan(config: Config, law_name: str, law_fixed: dict, probability: ProbabilityModel, *, n_samples: int,
+          seed: int, t_end: float, dt_out: float, method: str, chunk_size: int) -> _Plan:
     """Draw every sample first (so the numbers depend neither on chunk_size nor on resuming) and split the run."""
     params = probability.sample(n_samples, np.random.default_rng(seed), method)
     model = model_from_config(config)
     sim_args, law_args = simulator_arguments(config, model, law_name, law_fixed, probability.names, params)
     law_from_spec(law_name, law_args, batch_size=n_samples)  # validates every sample's parameters up front
-    spec = {
-        "format": FORMAT_VERSION,
-        "config": config.to_dict(),
-        "law": {"name": law_name, "fixed": plain(law_fixed)},
-        "probability": probability_spec(probability),
-        "method": method,
-        "seed": seed,
-        "n_samples": n_samples,
-        "chunk_size": chunk_size,
-        "t_end": t_end,
-        "dt_out": dt_out,
-    }
+    spec = {"format": FORMAT_VERSION, "config": config.to_dict(),
+            "law": {"name": law_name, "fixed": plain(law_fixed)}, "probability": probability_spec(probability),
+            "method": method, "seed": seed, "n_samples": n_samples, "chunk_size": chunk_size,
+            "t_end": t_end, "dt_out": dt_out}
     spec = json.loads(json.dumps(spec, allow_nan=True))  # the form it has when read back from manifest.json
     t = dt_out * np.arange(int(np.floor(t_end / dt_out + 1e-9)) + 1)
     bounds = [(a, min(a + chunk_size, n_samples)) for a in range(0, n_samples, chunk_size)]
@@ -381,42 +325,17 @@ def _result(plan: _Plan, samples: _Samples, loaded: int, simulated: int, opts: R
     """Assemble the MonteCarloResult of a finished run."""
     s = samples.scalars
     return MonteCarloResult(
-        t=plan.t,
-        tip_v=samples.tip_v,
-        params=plan.params,
-        names=plan.names,
-        failed=s["failed"],
-        q_norm2_integral=s["q_norm2_integral"],
-        max_slope=s["max_slope"],
-        peak_tip_v=s["peak_tip_v"],
-        seed=plan.spec["seed"],
-        chunk_size=opts.chunk_size,
-        chunks_loaded=loaded,
-        chunks_simulated=simulated,
-        meta={
-            "hash": plan.digest,
-            "n_chunks": len(plan.bounds),
-            "law": plan.spec["law"]["name"],
-            "method": plan.spec["method"],
-            "out_dir": None if opts.out_dir is None else str(opts.out_dir),
-        },
+        t=plan.t, tip_v=samples.tip_v, params=plan.params, names=plan.names, failed=s["failed"],
+        q_norm2_integral=s["q_norm2_integral"], max_slope=s["max_slope"], peak_tip_v=s["peak_tip_v"],
+        seed=plan.spec["seed"], chunk_size=opts.chunk_size, chunks_loaded=loaded, chunks_simulated=simulated,
+        meta={"hash": plan.digest, "n_chunks": len(plan.bounds), "law": plan.spec["law"]["name"],
+              "method": plan.spec["method"], "out_dir": None if opts.out_dir is None else str(opts.out_dir)},
     )
 
 
-def run_monte_carlo(
-    config: Config,
-    law_name: str,
-    law_fixed: Mapping,
-    probability: ProbabilityModel,
-    *,
-    n_samples: int,
-    seed: int,
-    t_end: float,
-    dt_out: float,
-    method: str = "mc",
-    options: RunOptions | None = None,
-    **execution,
-) -> MonteCarloResult:
+def run_monte_carlo(config: Config, law_name: str, law_fixed: Mapping, probability: ProbabilityModel, *,
+                    n_samples: int, seed: int, t_end: float, dt_out: float, method: str = "mc",
+                    options: RunOptions | None = None, **execution) -> MonteCarloResult:
     """Simulate n_samples draws of `probability` (seeded by `seed`) over [0, t_end] [s], output every dt_out [s].
 
     Variables map to the simulator as V1 -> k_v, V2 -> k_theta, V3 -> alpha (simulate keywords) and
@@ -436,18 +355,8 @@ def run_monte_carlo(
     if not isinstance(probability, ProbabilityModel):
         raise ValueError(f"probability = {probability!r} is not a ProbabilityModel")
     check_targets(law_name, probability.names)
-    plan = _plan(
-        config,
-        law_name,
-        dict(law_fixed or {}),
-        probability,
-        n_samples=int(n_samples),
-        seed=int(seed),
-        t_end=float(t_end),
-        dt_out=float(dt_out),
-        method=method,
-        chunk_size=opts.chunk_size,
-    )
+    plan = _plan(config, law_name, dict(law_fixed or {}), probability, n_samples=int(n_samples), seed=int(seed),
+                 t_end=float(t_end), dt_out=float(dt_out), method=method, chunk_size=opts.chunk_size)
     if opts.out_dir is not None:
         check_manifest(opts.out_dir, plan.spec, plan.digest)
     samples = _Samples(plan, opts.out_dir)

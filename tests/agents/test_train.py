@@ -100,11 +100,7 @@ def test_resume_from_last_checkpoint(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "args, word",
-    [
-        (dict(algo="dqn", env_id=FLEX), "algo"),
-        (dict(algo="ppo", env_id="CartPole-v1"), "unknown"),
-    ],
+    "args, word", [(dict(algo="dqn", env_id=FLEX), "algo"), (dict(algo="ppo", env_id="CartPole-v1"), "unknown")]
 )
 def test_bad_algo_or_env(args, word):
     with pytest.raises(TrainingError, match=word):

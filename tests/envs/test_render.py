@@ -91,7 +91,7 @@ def test_beam_pixels_follow_the_hub(plant, renderer):
 
 
 def test_clamping_angle_turns_the_beam_counter_clockwise(plant, renderer):
-    """Root on the hub rim at (R0, 0), axis turned by alpha (physics.md A17): the tip rises with alpha > 0."""
+    """Root on the hub rim at (R0, 0), axis turned by alpha (docs/model.md): the tip rises with alpha > 0."""
     _, model = plant
     s = state(model)
     p0 = renderer.positions(0.0, s["q"], alpha=0.0)

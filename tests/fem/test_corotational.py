@@ -21,14 +21,7 @@ from rotbeam_env import simulate
 from rotbeam_env.config import ConfigError, load_config
 from rotbeam_env.fem import corotational as cr
 from rotbeam_env.fem.modal import modal_system, rotating_frequencies
-from rotbeam_env.fem.model import (
-    build_model,
-    internal_force,
-    nonlinear_energy,
-    spin_mass,
-    stiffness,
-    tangent,
-)
+from rotbeam_env.fem.model import build_model, internal_force, nonlinear_energy, spin_mass, stiffness, tangent
 from rotbeam_env.laws import make_law
 from rotbeam_env.section.constants import direct_section
 from rotbeam_env.solver.stepper import Stepper

@@ -1,4 +1,4 @@
-"""Element layer (physics.md §6.1-§6.2): shape functions, element M/K/G matrices, free-free assembly."""
+"""Element layer (docs/model.md): shape functions, element M/K/G matrices, free-free assembly."""
 
 from __future__ import annotations
 
@@ -97,14 +97,7 @@ def element_arrays(sec, Le=LE):
 
 def rigid_element_modes(Le):
     """Axial translation, lateral translation and the rigid rotation v = x theta0, theta = theta0."""
-    return np.array(
-        [
-            [1, 0, 0, 1, 0, 0],
-            [0, 1, 0, 0, 1, 0],
-            [0, 0, 1, 0, Le, 1],
-        ],
-        float,
-    )
+    return np.array([[1, 0, 0, 1, 0, 0], [0, 1, 0, 0, 1, 0], [0, 0, 1, 0, Le, 1]], float)
 
 
 @pytest.mark.parametrize("sec", [PAPER, EB], ids=["timoshenko", "euler-bernoulli"])

@@ -1,4 +1,4 @@
-"""Modal layer (physics.md §6-§7, §13.1): cantilever frequencies against exact solutions, rotating stiffening."""
+"""Modal layer (docs/model.md): cantilever frequencies against exact solutions, rotating stiffening."""
 
 from __future__ import annotations
 
@@ -122,7 +122,7 @@ def test_timoshenko_exact_solver_reduces_to_euler_bernoulli():
 def test_timoshenko_cantilever_frequencies():
     L = 1.0
     f_exact = timoshenko_cantilever_hz(PAPER.EI, PAPER.GAs, PAPER.rhoA, PAPER.rhoI, L, 3)
-    # shear and rotary inertia lower f1 by about 1.3 % for {0/0/0/0} (physics.md §13.1)
+    # shear and rotary inertia lower f1 by about 1.3 % for {0/0/0/0} (docs/model.md)
     assert f_exact[0] / eb_cantilever_hz(PAPER, L, 1)[0] - 1 == pytest.approx(-0.013, abs=0.002)
     prev = np.inf
     for n in (10, 20, 40):  # Ritz upper bounds, decreasing with the mesh (observed order ~2: beta ~ 1/L_e^2)
@@ -144,7 +144,7 @@ def test_timoshenko_cantilever_frequencies():
     ],
 )
 def test_paper_beam_reproduces_reference_table(n_elem, table):
-    """physics.md §13.1 {0/0/0/0} (independent reference implementation): mean springs, u(0) = 0."""
+    """docs/model.md {0/0/0/0} (independent reference implementation): mean springs, u(0) = 0."""
     cfg = load_config(overrides=[f"beam.elements={n_elem}"])
     model = model_from_config(cfg)
     k_v, k_t = springs(cfg, model)

@@ -6,13 +6,13 @@ import warnings
 
 import numpy as np
 import pytest
+from test_model import dof_scales, random_state
 
 from conftest import EB, PAPER
 from rotbeam_env import simulate
 from rotbeam_env.config import ConfigError, load_config
 from rotbeam_env.fem.model import build_model, internal_force, nonlinear_energy, stiffness, tangent
 from rotbeam_env.laws import make_law
-from test_model import dof_scales, random_state
 
 #: The slender arm of SlewFlexible-v0 as a plant config (paper.yaml with its overrides)
 ARM = [

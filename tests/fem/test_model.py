@@ -1,4 +1,4 @@
-"""Model layer (physics.md §5, §6.3-§6.5): static stiffness, non-linear force/energy/tangent, load vectors."""
+"""Model layer (docs/model.md): static stiffness, non-linear force/energy/tangent, load vectors."""
 
 from __future__ import annotations
 
@@ -119,7 +119,7 @@ def test_projected_tangent_equals_the_projection_of_the_tangent(membrane):
 
 
 def green_lagrange_energy(model, sec, q_free, n_gauss=8):
-    """1/2 int (E* eps_xx^2 + kappa G* gamma_xy^2) dA dx from Eq. 8 (physics.md §5), integrated here.
+    """1/2 int (E* eps_xx^2 + kappa G* gamma_xy^2) dA dx from Eq. 8 (docs/model.md), integrated here.
 
     eps_xx = w + (w^2 + v'^2)/2 with w = u' - y theta' is a polynomial alpha0 + alpha1 y + alpha2 y^2,
     gamma_xy = (v' - theta) - theta w = gamma0 + gamma1 y; with int y = int y^3 = 0 the section moments are
@@ -215,7 +215,7 @@ def compression_bending_direction(model):
 def test_full_energy_bounded_below_cubic_is_not():
     """full: 0.5 q^T K q + U_nl = 1/2 int (E eps_xx^2 + kappa G gamma^2) dA dx >= 0 for every q (exact
     Green-Lagrange energy); cubic: U3 ~ s^3 along a compression + bending direction wins for large s
-    (physics.md §5, u' = -v'^2/2 eats the bending stiffness)."""
+    (docs/model.md, u' = -v'^2/2 eats the bending stiffness)."""
     kw = dict(sections=PAPER, length=1.0, hub_radius=0.0, n_elem=8, rigid_hub=True)
     full, cub = build_model(strain="full", **kw), build_model(strain="cubic", **kw)
     # the box's J matrix of g = {1, y, y^2} must be positive: J11E J33E >= J22E^2
@@ -231,7 +231,7 @@ def test_full_energy_bounded_below_cubic_is_not():
     qr = np.array([random_state(full, rng, slope=1.0, strain=0.5) for _ in range(20)])
     e_r, scale_r = total_energy(full, qr)
     assert np.all(e_r >= -1e-9 * scale_r)
-    # cubic energy minimised over u' at fixed v': -J11E v'^4 / 8 per unit length (physics.md §5);
+    # cubic energy minimised over u' at fixed v': -J11E v'^4 / 8 per unit length (docs/model.md);
     # a uniform slope c with u' = a = -c^2/2 in the cubic model: EA (a^2 + a^3 + a c^2) / 2 = -EA c^4/8 + O(c^6)
     c = 0.05
     free_root = build_model(strain="cubic", **{**kw, "rigid_hub": False})  # theta(0) = c must be free
@@ -278,7 +278,7 @@ def test_centrifugal_load_no_hub_no_angle_is_rho_a_x():
 @pytest.mark.parametrize("sec", [PAPER, EB], ids=["timoshenko", "euler-bernoulli"])
 def test_load_vectors_with_hub_radius_and_clamping_angle(sec):
     """In the beam frame a point of the axis sits at r = (x + R0 cos(alpha), -R0 sin(alpha)) from the hub
-    axis (physics.md §4, A17). Centrifugal body force per unit psi'^2: m r (f_A); Euler force per unit
+    axis (docs/model.md, A17). Centrifugal body force per unit psi'^2: m r (f_A); Euler force per unit
     -psi'': m J r = m (R0 sin(alpha), x + R0 cos(alpha)) plus the rotary inertia I (f_T)."""
     L, R0, n = 1.0, 0.2, 10
     alpha = np.array([0.0, 0.1, -0.3, 0.7])

@@ -1,4 +1,4 @@
-"""Laminate moduli and box-section constants against closed forms and physics.md §2-3."""
+"""Laminate moduli and box-section constants against closed forms and the derivation in docs/model.md."""
 
 from __future__ import annotations
 
@@ -15,11 +15,7 @@ from rotbeam_env.section.materials import MATERIALS, Ply, get_material
 AS4 = MATERIALS["AS4/3501"]
 E = 2e-3  # wall thickness of the paper's box [m]
 B, H = 0.03, 0.01  # mid-line width (along y) and height (along z) [m]
-LAYUPS = {
-    "0/0/0/0": [0, 0, 0, 0],
-    "0/90/90/0": [0, 90, 90, 0],
-    "45/-45/-45/45": [45, -45, -45, 45],
-}
+LAYUPS = {"0/0/0/0": [0, 0, 0, 0], "0/90/90/0": [0, 90, 90, 0], "45/-45/-45/45": [45, -45, -45, 45]}
 
 
 def printed(value: float, text: str, rel: float = 1e-3) -> bool:
@@ -35,7 +31,7 @@ def box(layup, b=B, h=H, e=E, **kw):
     return box_section(width=b, height=h, wall=e, layup=layup, material="AS4/3501", **kw)
 
 
-# --- ply and laminate (physics.md §2) ---------------------------------------------------------
+# --- ply and laminate (docs/model.md) ---------------------------------------------------------
 
 
 def test_reduced_stiffness_of_a_ply_is_the_plane_stress_closed_form():
@@ -70,7 +66,7 @@ def test_transformed_stiffness_matches_the_stress_transformation_and_symmetries(
 
 
 def test_unidirectional_laminate_has_e_star_equal_to_e1_exactly():
-    # A11 - A12^2/A22 = (E1 - nu12^2 E2)/(1 - nu12 nu21) e = E1 e (physics.md §2).
+    # A11 - A12^2/A22 = (E1 - nu12^2 E2)/(1 - nu12 nu21) e = E1 e (docs/model.md).
     w = closed_section_wall(AS4, [0, 0, 0, 0], E)
     assert w.Abar11 == pytest.approx(144e9 * E, rel=1e-13)
     assert w.E_membrane == pytest.approx(144e9, rel=1e-13)
@@ -104,7 +100,7 @@ def test_symmetric_laminates_have_no_coupling_and_the_45_laminate_has_d16():
         assert np.abs(b).max() < 1e-9 * a[0, 0] * E
         assert abs(a[0, 2]) < 1e-9 * a[0, 0] and abs(a[1, 2]) < 1e-9 * a[0, 0]
     _, _, d = laminate_abd(AS4, LAYUPS["45/-45/-45/45"], E / 4)
-    assert printed(d[0, 2], "16.9") and printed(d[1, 2], "16.9")  # physics.md §2
+    assert printed(d[0, 2], "16.9") and printed(d[1, 2], "16.9")  # docs/model.md
     # Ply order matters for D: a 90-degree ply outside is softer in axial bending.
     assert closed_section_wall(AS4, [90, 0, 0, 90], E).Dbar11 < closed_section_wall(AS4, [0, 90, 90, 0], E).Dbar11
 
@@ -117,7 +113,7 @@ def test_rotating_every_ply_by_180_degrees_changes_nothing():
             assert getattr(w1, field) == pytest.approx(getattr(w0, field), rel=1e-12)
 
 
-# --- shear coefficient (physics.md §3.3) -----------------------------------------------------
+# --- shear coefficient (docs/model.md) -----------------------------------------------------
 
 
 def cowper_box(depth: float, width: float, nu: float) -> float:
@@ -161,7 +157,7 @@ def test_box_shear_coefficient_equals_cowper_with_nu_zero_and_the_contour_quadra
     assert 0 < kappa < 2 * b / (2 * (b + h)) + 1e-12  # below the projected web-area value
 
 
-# --- section integrals (physics.md §3.1-3.2) --------------------------------------------------
+# --- section integrals (docs/model.md) --------------------------------------------------
 
 
 @pytest.mark.parametrize(

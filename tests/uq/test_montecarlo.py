@@ -195,12 +195,7 @@ def test_resume_after_keyboard_interrupt(config, prob, ref, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "change, word",
-    [
-        (dict(seed=8), "seed"),
-        (dict(chunk_size=4), "chunk_size"),
-        (dict(t_end=0.2), "t_end"),
-    ],
+    "change, word", [(dict(seed=8), "seed"), (dict(chunk_size=4), "chunk_size"), (dict(t_end=0.2), "t_end")]
 )
 def test_mismatched_manifest_raises(config, prob, tmp_path, change, word):
     run(config, prob, out_dir=tmp_path, n_samples=4, chunk_size=2, t_end=0.1)

@@ -4,16 +4,17 @@ unpacks the result.
 A substep where every sample steps from the same instant over the same length (every step of a
 single sample; the uniform steps of a batch) runs in one compiled call; the rest (a batch split
 by per-sample breakpoints) stays on the numpy path, which is the reference the kernels are
-tested against (tests/test_kernels.py). The arrays the kernels need beyond the state (the high
+tested against (tests/solver/test_kernels.py). The arrays the kernels need beyond the state (the high
 modes' propagators over a step length, the dense output's weights) are computed once by the
 numpy modules and cached here; nothing of the numpy path runs in the middle of a step.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from rotbeam_env.fem.model import BeamModel
 from rotbeam_env.fem.modal import ModalSystem
+from rotbeam_env.fem.model import BeamModel
 from rotbeam_env.solver.arrays import contiguous
 from rotbeam_env.solver.compiled import dense as kernels_dense
 from rotbeam_env.solver.compiled import model as kernels_model
@@ -32,8 +33,17 @@ class CompiledStepper:
     dense output (for the arrays computed once), and the solve's tolerances. The state is passed
     to each call (`StepperState`) and updated in place, as the numpy path updates it."""
 
-    def __init__(self, model: BeamModel, system: ModalSystem, props: StepPropagators, dense: DenseOutput, *,
-                 max_fixed_point: int, rtol: float, max_newton: int):
+    def __init__(
+        self,
+        model: BeamModel,
+        system: ModalSystem,
+        props: StepPropagators,
+        dense: DenseOutput,
+        *,
+        max_fixed_point: int,
+        rtol: float,
+        max_newton: int,
+    ):
         self.model, self.system, self.props, self.dense = model, system, props, dense
         self.max_fixed_point, self.rtol, self.max_newton = max_fixed_point, rtol, max_newton
         self.constants = None  # the step's constant arrays, contiguous (`_constants`)
@@ -54,13 +64,24 @@ class CompiledStepper:
             s, m = self.system, self.model
             idx, C = kernels_model.sparse_strain_map(m.strain_map)
             k = m.constants
-            consts = np.stack([np.broadcast_to(np.asarray(a, float).reshape(-1), (m.S,)) for a in
-                               (k.EA, k.EI, k.EI4, k.GA, k.GI)], -1)
+            consts = np.stack(
+                [np.broadcast_to(np.asarray(a, float).reshape(-1), (m.S,)) for a in (k.EA, k.EI, k.EI4, k.GA, k.GI)], -1
+            )
             self.constants = dict(
-                omega=contiguous(s.omega), c=contiguous(s.c), fA=contiguous(s.fA), fT=contiguous(s.fT),
-                Ghat=contiguous(s.Ghat), Phi=contiguous(s.Phi), idx=idx, C=C, consts=contiguous(consts),
-                weights=contiguous(m.point_weights), per_sample=m.S > 1 and m.S == s.omega.shape[0],
-                nonlinear=bool(m.nonlinear), quartic=bool(m.quartic), too_far=10.0 * m.length,
+                omega=contiguous(s.omega),
+                c=contiguous(s.c),
+                fA=contiguous(s.fA),
+                fT=contiguous(s.fT),
+                Ghat=contiguous(s.Ghat),
+                Phi=contiguous(s.Phi),
+                idx=idx,
+                C=C,
+                consts=contiguous(consts),
+                weights=contiguous(m.point_weights),
+                per_sample=m.S > 1 and m.S == s.omega.shape[0],
+                nonlinear=bool(m.nonlinear),
+                quartic=bool(m.quartic),
+                too_far=10.0 * m.length,
                 nq_avg=m.point_weights.size // m.n_elem if m.membrane_average else 0,
             )
             _contiguous_state(state)
@@ -76,12 +97,23 @@ class CompiledStepper:
             t = np.full(B, tau)
             q = masked_curvature(p, self.system.omega**2, self.system.c, t, t)
             E = np.stack([np.broadcast_to(a, (B, n)) for a in (p.E00, p.E01, p.E10, p.E11)], axis=1)
-            hit = self.cache[tau] = (contiguous(E), contiguous(np.broadcast_to(p.P0, (B, n, 2))),
-                                     contiguous(np.broadcast_to(p.P2, (B, n, 2))), contiguous(q))
+            hit = self.cache[tau] = (
+                contiguous(E),
+                contiguous(np.broadcast_to(p.P0, (B, n, 2))),
+                contiguous(np.broadcast_to(p.P2, (B, n, 2))),
+                contiguous(q),
+            )
         return hit
 
-    def substep(self, state: StepperState, t0: np.ndarray, t1: np.ndarray, tau: float, rates: tuple,
-                times: np.ndarray | None = None) -> Step:
+    def substep(
+        self,
+        state: StepperState,
+        t0: np.ndarray,
+        t1: np.ndarray,
+        tau: float,
+        rates: tuple,
+        times: np.ndarray | None = None,
+    ) -> Step:
         """Every sample from t0[0] over tau > 0 in one compiled call, under psi' w0 at the start and
         (psi', psi'') = (w1, a1) at the end (rates, (B,) each); the call first adds a pending jump
         of the hub terms (`defer_jump`) and, given `times` (a uniform step's output instants),
@@ -90,7 +122,14 @@ class CompiledStepper:
         d = self._constants(state)
         Eh, P0h, P2h, qh = self._high_propagators(tau)
         w0, w1, a1 = rates
-        modal, hist, low, chord, rec, st = state.modal, state.history, state.low, state.chord, state.records, state.stats
+        modal, hist, low, chord, rec, st = (
+            state.modal,
+            state.history,
+            state.low,
+            state.chord,
+            state.records,
+            state.stats,
+        )
         B, n = modal.eta.shape
         eta0, deta0 = modal.eta, modal.deta
         r0 = hist.r0.copy()
@@ -108,21 +147,78 @@ class CompiledStepper:
         else:
             offsets_array, W, Wk, outputs = _NO_DENSE
         args = (
-            tau, float(t0[0]), w0, w1, a1, self.rtol, self.max_fixed_point, self.max_newton, d["too_far"],
-            eta0, deta0, r0, hist.r_prev, hist.tau_prev, hist.has_prev, low.shift, low.g1,
-            d["omega"], d["c"], Eh, P0h, P2h, qh, d["fA"], d["fT"], d["Ghat"], d["Phi"],
-            d["nonlinear"], d["quartic"], d["idx"], d["C"], d["consts"], d["weights"], d["per_sample"],
-            chord.newton, rec.failed, rec.diverged, rec.t_fail, chord.LU, chord.piv, chord.LU_ok,
-            st.max_slope, st.max_rotation, st.q_norm2_integral, rec.q_end,
-            eta1, deta1, r1, k_low, kappa, tally, d["nq_avg"],
-            jump, jw0, ja0, jw1, ja1, times is not None, W, Wk, offsets_array, self.dense.h, probes.P, probes.vel,
+            tau,
+            float(t0[0]),
+            w0,
+            w1,
+            a1,
+            self.rtol,
+            self.max_fixed_point,
+            self.max_newton,
+            d["too_far"],
+            eta0,
+            deta0,
+            r0,
+            hist.r_prev,
+            hist.tau_prev,
+            hist.has_prev,
+            low.shift,
+            low.g1,
+            d["omega"],
+            d["c"],
+            Eh,
+            P0h,
+            P2h,
+            qh,
+            d["fA"],
+            d["fT"],
+            d["Ghat"],
+            d["Phi"],
+            d["nonlinear"],
+            d["quartic"],
+            d["idx"],
+            d["C"],
+            d["consts"],
+            d["weights"],
+            d["per_sample"],
+            chord.newton,
+            rec.failed,
+            rec.diverged,
+            rec.t_fail,
+            chord.LU,
+            chord.piv,
+            chord.LU_ok,
+            st.max_slope,
+            st.max_rotation,
+            st.q_norm2_integral,
+            rec.q_end,
+            eta1,
+            deta1,
+            r1,
+            k_low,
+            kappa,
+            tally,
+            d["nq_avg"],
+            jump,
+            jw0,
+            ja0,
+            jw1,
+            ja1,
+            times is not None,
+            W,
+            Wk,
+            offsets_array,
+            self.dense.h,
+            probes.P,
+            probes.vel,
             outputs,
         )
         kernels.step(*args)
         modal.eta, modal.deta, hist.r0 = eta1, deta1, r1
         curved = _count(st, tally)
-        return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if curved else None,
-                    outputs if times is not None else None)
+        return Step(
+            t0, t1, eta0, deta0, r0, r1, k_low, kappa if curved else None, outputs if times is not None else None
+        )
 
     def defer_jump(self, before: tuple, after: tuple) -> None:
         """set_law(continuous)'s jump of the hub terms from (psi', psi'') = before to after ((B,)
@@ -141,8 +237,9 @@ class CompiledStepper:
         self.jump = None
         d = self._constants(state)
         m, h = state.modal, state.history
-        kernels_model.hub_jump(w0, a0, w1, a1, d["fA"], d["fT"], d["Ghat"], m.eta, m.deta, state.records.failed,
-                               h.r0, h.r_prev)
+        kernels_model.hub_jump(
+            w0, a0, w1, a1, d["fA"], d["fT"], d["Ghat"], m.eta, m.deta, state.records.failed, h.r0, h.r_prev
+        )
 
     def _offsets(self, times: np.ndarray, t0: float) -> tuple[tuple, np.ndarray]:
         """The offsets of output instants in a step from t0, as a tuple (the weights' cache key) and
@@ -162,8 +259,21 @@ class CompiledStepper:
         Wk = None if st.kappa is None else self.dense.curvature_weights(offsets)
         c = contiguous(self.system.c) if self.constants is None else self.constants["c"]
         probes = self.dense.probes
-        return kernels_dense.dense_uniform(W, Wk, st.eta0, st.deta0, st.r0, st.r1, st.kappa, st.k_low, c,
-                                           offsets_array, self.dense.h, probes.P, probes.vel)
+        return kernels_dense.dense_uniform(
+            W,
+            Wk,
+            st.eta0,
+            st.deta0,
+            st.r0,
+            st.r1,
+            st.kappa,
+            st.k_low,
+            c,
+            offsets_array,
+            self.dense.h,
+            probes.P,
+            probes.vel,
+        )
 
 
 def _contiguous_state(state: StepperState) -> None:

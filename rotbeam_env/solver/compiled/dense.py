@@ -1,9 +1,10 @@
 """Compiled dense output of a uniform step for `compiled` (numba): the probes at given offsets of
 a step that every sample took from the same instant over the same length.
 
-dense.DenseOutput._dense_uniform is the reference (tests/test_kernels.py compares whole runs).
+dense.DenseOutput._dense_uniform is the reference (tests/solver/test_kernels.py compares whole runs).
 Shapes: B samples, n modes, k re-linearised low modes, m offsets, n_p probes.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -56,7 +57,9 @@ def _dense_uniform_kernel(W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c
     xd = np.empty(k)
     x = np.empty(4 * eta0.shape[1])
     for bi in range(B):
-        _dense_sample(bi, W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel, out, pm, xe, xd, x)
+        _dense_sample(
+            bi, W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel, out, pm, xe, xd, x
+        )
 
 
 def dense_uniform(W, Wk, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel) -> np.ndarray:

@@ -5,6 +5,7 @@ Every compiled module of the package (`solver.compiled.*`, `envs.kernels`) decor
 with `jit`. Where numba is missing (`AVAILABLE` false) `jit` returns the plain Python function and
 the numpy reference path runs instead.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -26,8 +27,14 @@ FASTMATH = {"reassoc", "contract", "nsz"}
 
 
 #: The kernels' source files, fingerprinted together by `guard_cache`.
-KERNEL_SOURCES = ("solver/compiled/model.py", "solver/compiled/propagator.py", "solver/compiled/lu.py",
-                  "solver/compiled/step.py", "solver/compiled/dense.py", "envs/kernels.py")
+KERNEL_SOURCES = (
+    "solver/compiled/model.py",
+    "solver/compiled/propagator.py",
+    "solver/compiled/lu.py",
+    "solver/compiled/step.py",
+    "solver/compiled/dense.py",
+    "envs/kernels.py",
+)
 
 
 def guard_cache(root: Path | None = None) -> None:
@@ -68,12 +75,12 @@ def jit(inline: bool = False):
     reference count each when called, and rho, the norms and the LU solve of the Newton loop,
     whose calls pass up to twenty arrays (serial kernel, with `_dot` vectorised: SlewFlexible
     -7 %, the paper beam -21 %, measured; the first compilation takes 35 s longer)."""
+
     def wrap(f):
         if not AVAILABLE:
             return f
-        return numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH,
-                          inline="always" if inline else "never")(f)
+        return numba.njit(
+            cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH, inline="always" if inline else "never"
+        )(f)
 
     return wrap
-
-

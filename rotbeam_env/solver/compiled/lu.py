@@ -1,6 +1,7 @@
 """Compiled LU factors and solves of a small dense matrix (numba), for the chord Newton of `kernels`:
 the factors of its Jacobian (`kernels_model._jacobian`) and a solve per iteration.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -2,9 +2,10 @@
 at a law switch, the Newton Jacobian, the strain energy at a point (the propagator of one mode:
 `kernels_propagator`; the LU factors: `kernels_lu`).
 
-Each function mirrors a numpy reference named in its docstring (tests/test_kernels.py compares
+Each function mirrors a numpy reference named in its docstring (tests/solver/test_kernels.py compares
 them). Shapes as in `kernels`: B samples, n modes, P quadrature points, m dofs per point row.
 """
+
 from __future__ import annotations
 
 import math
@@ -130,8 +131,31 @@ def _dot(a, b, n):
 
 # -- rho (integrator.Stepper.rho) for one sample -------------------------------------------------
 @_jit(inline=True)
-def _rho(bi, w, acc, eta, deta, fA, fT, Ghat, Phi, shift, nonlinear, quartic, idx, C, consts, weights, nq_avg,
-         sec, r, q, f, s, g):
+def _rho(
+    bi,
+    w,
+    acc,
+    eta,
+    deta,
+    fA,
+    fT,
+    Ghat,
+    Phi,
+    shift,
+    nonlinear,
+    quartic,
+    idx,
+    C,
+    consts,
+    weights,
+    nq_avg,
+    sec,
+    r,
+    q,
+    f,
+    s,
+    g,
+):
     """r = rho of sample bi at (eta, eta') under psi' = w, psi'' = acc; q = Phi eta (scratch f, s, g).
     nq_avg: 0, or the points per element when the membrane strain is averaged over each element
     (membrane.py: the gradient gains EA (eps_bar - eps_p) d eps_p / d s)."""
@@ -184,7 +208,7 @@ def _jump_sample(bi, w0, a0, w1, a1, fA, fT, Ghat, eta, deta, r0, r_prev):
     """Sample bi's jump of rho's hub terms from (psi', psi'') = (w0, a0) to (w1, a1), added to r0
     and r_prev in place (`hub_jump`; the step applies a pending one first)."""
     n = eta.shape[1]
-    dw2, da, dw = w1 ** 2 - w0 ** 2, a1 - a0, w1 - w0
+    dw2, da, dw = w1**2 - w0**2, a1 - a0, w1 - w0
     for i in range(n):
         y = dw2 * (fA[bi, i] + eta[bi, i]) - da * fT[bi, i]
         for j in range(n):

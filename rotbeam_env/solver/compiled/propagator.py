@@ -1,5 +1,6 @@
 """Compiled exact propagators of one mode for `kernels` (numba): propagator.propagate_stiffness
-and propagator.curvature_response per mode (tests/test_kernels.py compares them)."""
+and propagator.curvature_response per mode (tests/solver/test_kernels.py compares them)."""
+
 from __future__ import annotations
 
 import math

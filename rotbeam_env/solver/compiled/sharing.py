@@ -3,7 +3,7 @@ the helper threads.
 
 Samples are independent, so a batch of at least PARALLEL_MIN_BATCH runs as one range of samples
 per thread (`run`); each sample reads and writes only its own rows, so the numbers do not depend
-on the way or the number of threads (tests/test_kernels.py holds them equal bit for bit).
+on the way or the number of threads (tests/solver/test_kernels.py holds them equal bit for bit).
 
 Settings, read from the environment when this module loads (and changeable at run time):
 
@@ -15,6 +15,7 @@ Settings, read from the environment when this module loads (and changeable at ru
 * ROTBEAM_SPIN_COUNT: the spins of GNU OpenMP's idle worker before it sleeps (default
   SPIN_COUNT); a GOMP_SPINCOUNT or OMP_WAIT_POLICY the user has set wins over both.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -172,8 +173,12 @@ def run(serial, ranges, args: tuple, B: int) -> None:
     its calls are serial."""
     global _omp
     workers = _threads
-    if (B < PARALLEL_MIN_BATCH or workers < 2 or MODE == "serial"
-            or threading.current_thread() is not threading.main_thread()):
+    if (
+        B < PARALLEL_MIN_BATCH
+        or workers < 2
+        or MODE == "serial"
+        or threading.current_thread() is not threading.main_thread()
+    ):
         serial(*args, 0, B)
         return
     chunks = openmp_threads()

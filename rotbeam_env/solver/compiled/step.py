@@ -20,14 +20,22 @@ import os
 
 import numpy as np
 
+from rotbeam_env.solver.compiled import sharing
+from rotbeam_env.solver.compiled.dense import _dense_sample
 from rotbeam_env.solver.compiled.jit import AVAILABLE, FASTMATH, numba
 from rotbeam_env.solver.compiled.jit import jit as _jit
-from rotbeam_env.solver.compiled.model import (  # noqa: F401  (re-exported: the tests reach the pieces through kernels)
-    _gradient, _hessian, _jacobian, _jump_sample, _norm, _norm_w, _point_strains, _rho, sparse_strain_map,
-)
-from rotbeam_env.solver.compiled.dense import _dense_sample
 from rotbeam_env.solver.compiled.lu import _lu, _lu_solve
-from rotbeam_env.solver.compiled import sharing
+from rotbeam_env.solver.compiled.model import (  # noqa: F401  (re-exported: the tests reach the pieces through kernels)
+    _gradient,
+    _hessian,
+    _jacobian,
+    _jump_sample,
+    _norm,
+    _norm_w,
+    _point_strains,
+    _rho,
+    sparse_strain_map,
+)
 from rotbeam_env.solver.compiled.propagator import _curvature_mode, _propagate_mode  # noqa: F401  (re-exported, as above)
 
 

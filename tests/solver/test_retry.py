@@ -1,13 +1,14 @@
 """A failed end-of-step solve is retried in halves (solver.retry), on both paths alike."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import yaml
 
-from rotbeam_env.solver.compiled.jit import AVAILABLE
 from rotbeam_env.envs.config import ENV_CONFIG_DIR, load_env_config
 from rotbeam_env.envs.vector_env import RotbeamVectorEnv
+from rotbeam_env.solver.compiled.jit import AVAILABLE
 
 
 def aggressive_episodes(monkeypatch, kernel: str, dt: float | None = None, rtol: float | None = None):

@@ -14,19 +14,18 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from rotbeam_env.solver.compiled import sharing
-from rotbeam_env.solver.compiled import step as kernels
-from rotbeam_env.solver.compiled.jit import numba
-
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
 from rotbeam_env.envs.config import load_env_config
-from rotbeam_env.laws import make_law
-from rotbeam_env.solver.propagator import propagate_stiffness
 from rotbeam_env.fem.strain_energy import Constants, gradient, hessian
+from rotbeam_env.laws import make_law
+from rotbeam_env.solver.compiled import sharing
+from rotbeam_env.solver.compiled import step as kernels
+from rotbeam_env.solver.compiled.jit import numba
+from rotbeam_env.solver.propagator import propagate_stiffness
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
-KANE = Path(__file__).resolve().parents[1] / "configs" / "kane.yaml"
+KANE = Path(__file__).resolve().parents[2] / "configs" / "kane.yaml"
 
 
 def rel_max(x, ref) -> float:
@@ -54,28 +53,6 @@ def test_lu_of_a_singular_matrix_gives_nan():
     kernels._lu(J, LU, piv)
     kernels._lu_solve(LU, piv, np.ones(4), x)
     assert np.isnan(x).all()
-
-
-def test_changed_kernel_source_clears_the_cached_machine_code(tmp_path):
-    """numba tracks only a function's own file: the guard drops every kernel cache file when any
-    kernel source changes, and keeps them while none does."""
-    from rotbeam_env.solver.compiled.jit import KERNEL_SOURCES, guard_cache
-
-    for name in KERNEL_SOURCES:
-        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / name).write_text(f"# {name}\n")
-    guard_cache(tmp_path)
-    stale = [tmp_path / "solver/compiled/__pycache__/step._step-1.py311.nbi",
-             tmp_path / "envs/__pycache__/kernels.observe-2.py311.1.nbc"]
-    for f in stale:
-        f.parent.mkdir(parents=True, exist_ok=True)
-        f.write_bytes(b"machine code")
-    guard_cache(tmp_path)  # sources unchanged: kept
-    assert all(f.exists() for f in stale)
-    (tmp_path / "solver/compiled/model.py").write_text("# a changed helper\n")
-    guard_cache(tmp_path)
-    assert not any(f.exists() for f in stale)
-    assert (tmp_path / "__pycache__" / "rotbeam_kernels.fingerprint").exists()
 
 
 @pytest.mark.parametrize("quartic", [True, False])
