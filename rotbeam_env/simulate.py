@@ -25,6 +25,10 @@ from rotbeam_env.solver.stepper import Stepper, modal_system
 #: cantilever under distributed inertial load then has a tip slope of about 4/3 of that.
 VALID_SLOPE = 0.015
 
+#: The co-rotational model's range (its local element is the small-strain linear one): the largest
+#: axial strain [-] and end rotation relative to an element's chord [rad] (docs/large_motion.md).
+VALID_STRAIN, VALID_LOCAL_ROTATION = 0.01, 0.3
+
 #: Largest integrator step [s] chosen by `integrator.dt: auto`. benchmarks/convergence.py: with
 #: the re-linearised low modes, 2e-5 of the peak on the Eq. 38 case against Radau (rtol 1e-8);
 #: 20 ms is as accurate there but let Newton fail on the coarse (6-element) Kane spin-up.
@@ -109,11 +113,20 @@ class Simulation:
     steps: int
     dt: float
     meta: dict = field(default_factory=dict)
+    max_strain: np.ndarray | None = None  # (B,) the co-rotational model's largest element strain [-]
+    max_local_rotation: np.ndarray | None = None  # (B,) and chord-relative rotation [rad]
+    strain: str = "full"  # model.strain
 
     @property
     def valid(self) -> np.ndarray:
-        """Samples that stayed inside the validated range and did not fail, (B,)."""
-        return ~self.failed & (self.max_slope <= VALID_SLOPE) & (self.max_rotation <= VALID_SLOPE)
+        """Samples that stayed inside the validated range and did not fail, (B,): the moderate-rotation
+        range of slope and rotation (VALID_SLOPE), or for the co-rotational model its small-strain
+        range (VALID_STRAIN, VALID_LOCAL_ROTATION)."""
+        if self.strain == "corotational":
+            inside = (self.max_strain <= VALID_STRAIN) & (self.max_local_rotation <= VALID_LOCAL_ROTATION)
+        else:
+            inside = (self.max_slope <= VALID_SLOPE) & (self.max_rotation <= VALID_SLOPE)
+        return ~self.failed & inside
 
     def summary(self) -> dict:
         v = self.tip_v[:, ~self.failed] if (~self.failed).any() else self.tip_v
@@ -127,6 +140,11 @@ class Simulation:
             "failed": int(self.failed.sum()),
             "max_slope": float(self.max_slope.max()),
             "max_rotation": float(self.max_rotation.max()),
+            **(
+                {"max_strain": float(self.max_strain.max()), "max_local_rotation": float(self.max_local_rotation.max())}
+                if self.strain == "corotational"
+                else {}
+            ),
             "valid": bool(self.valid.all()),
         }
 
@@ -248,6 +266,9 @@ def simulate(
         max_slope=stat("max_slope"),
         max_rotation=stat("max_rotation"),
         q_norm2_integral=stat("q_norm2_integral"),
+        max_strain=stat("max_strain"),
+        max_local_rotation=stat("max_local_rotation"),
+        strain=model.strain if model.nonlinear else "linear",
         wall_s=wall,
         steps=steppers[0].stats.steps,
         dt=h,
@@ -262,7 +283,15 @@ def simulate(
             "workers": len(chunks),
         },
     )
-    if not sim.valid[~sim.failed].all():
+    if not sim.valid[~sim.failed].all() and sim.strain == "corotational":
+        warnings.warn(
+            f"largest element strain {sim.max_strain.max():.3g} / chord-relative rotation "
+            f"{sim.max_local_rotation.max():.3g} rad exceeds the co-rotational model's small-strain range "
+            f"({VALID_STRAIN}, {VALID_LOCAL_ROTATION} rad; docs/large_motion.md)",
+            ValidityWarning,
+            stacklevel=2,
+        )
+    elif not sim.valid[~sim.failed].all():
         warnings.warn(
             f"largest slope {sim.max_slope.max():.3g} rad / rotation {sim.max_rotation.max():.3g} rad exceeds the "
             f"validated range ({VALID_SLOPE} rad, about 1 % tip deflection): the moderate-rotation model is too "

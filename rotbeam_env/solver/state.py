@@ -165,12 +165,15 @@ class Stats:
     max_slope: np.ndarray | None = None  # (B,) max |v'| over the beam and time [rad]
     max_rotation: np.ndarray | None = None  # (B,) max |theta| [rad]
     q_norm2_integral: np.ndarray | None = None  # (B,) int ||q||^2 dt (Eq. 37 integrand) [m^2 s]
+    # the co-rotational model's small-strain record (fem.corotational.validity; zero for the others)
+    max_strain: np.ndarray | None = None  # (B,) max axial strain of an element [-]
+    max_local_rotation: np.ndarray | None = None  # (B,) max end rotation relative to an element's chord [rad]
 
-    RECORDS = ("max_slope", "max_rotation", "q_norm2_integral")
+    RECORDS = ("max_slope", "max_rotation", "q_norm2_integral", "max_strain", "max_local_rotation")
 
     @classmethod
     def of(cls, B: int) -> Stats:
-        return cls(max_slope=np.zeros(B), max_rotation=np.zeros(B), q_norm2_integral=np.zeros(B))
+        return cls(**{name: np.zeros(B) for name in cls.RECORDS})
 
     def reset(self, idx) -> None:
         for name in self.RECORDS:

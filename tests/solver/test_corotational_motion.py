@@ -180,3 +180,33 @@ def test_eq38_equals_the_moderate_model():
         config = load_config(None, ["beam.elements=8", f"model.strain={strain}"])
         runs[strain] = simulate.simulate(config, make_law("eq38", A=5.0), 6.0, 1e-3).tip_v[:, 0]
     assert np.abs(runs["corotational"] - runs["full"]).max() < 1e-3 * np.abs(runs["full"]).max()
+
+
+# ------------------------------------------------------------------------------------ validity record
+def test_validity_record_is_the_largest_chord_frame_strain_and_rotation_over_the_step_ends():
+    """The Stepper's co-rotational record (stats.max_strain, max_local_rotation) equals the largest
+    fem.corotational.validity of the states it stepped through, computed apart at every step end;
+    simulate judges validity on it (Kane's spin-up at 5.7 % of L is inside the small-strain range,
+    where the moderate slope limit would have flagged it) and warns past its limits."""
+    config = load_config(KANE, ["beam.elements=6"])
+    model = simulate.model_from_config(config)
+    system = modal_system(model, *simulate.springs(config, model), 0.0, tuple(config.damping.zeta))
+    law = make_law("spinup", omega_s=6.0, t_s=15.0)
+    st = Stepper(model=model, system=system, law=law, h=1e-2, probes=simulate.probes(model), kernel="numpy")
+    seen = []
+    st.advance(8.0, callback=lambda s: seen.append(cr.validity(model, s.eta @ system.Phi[0].T)))
+    strain, rotation = (np.max([v[k] for v in seen], axis=0) for k in (0, 1))
+    assert st.stats.max_local_rotation[0] == rotation[0] > 0.01 and st.stats.max_strain[0] == strain[0] > 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", simulate.ValidityWarning)
+        sim = simulate.simulate(config, make_law("spinup", omega_s=6.0, t_s=15.0), 8.0, 0.1)
+    assert sim.valid.all() and sim.max_slope.max() > simulate.VALID_SLOPE  # (moderate-rotation range left)
+    assert sim.max_local_rotation[0] == pytest.approx(rotation[0], rel=1e-6)
+
+
+def test_past_the_small_strain_range_simulate_warns_and_flags(monkeypatch):
+    config = load_config(KANE, ["beam.elements=6"])
+    monkeypatch.setattr(simulate, "VALID_LOCAL_ROTATION", 1e-3)
+    with pytest.warns(simulate.ValidityWarning, match="chord-relative rotation"):
+        sim = simulate.simulate(config, make_law("spinup", omega_s=6.0, t_s=15.0), 4.0, 0.1)
+    assert not sim.valid.any()
