@@ -39,8 +39,9 @@ class ValidityWarning(UserWarning):
     """The motion left the range where the moderate-rotation model is accurate."""
 
 
-def model_from_config(config: Config, sections=None) -> BeamModel:
-    """The assembled model of a config (`sections`: override with S section properties)."""
+def model_from_config(config: Config, sections=None, payload_mass=None, payload_inertia=None) -> BeamModel:
+    """The assembled model of a config (`sections`: override with S section properties; `payload_mass`
+    [kg], `payload_inertia` [kg m^2]: override config.payload, a number or one per sample)."""
     hub = config.hub
     rigid = hub.k_v == "rigid" or hub.k_theta == "rigid"
     if rigid and not (hub.k_v == "rigid" and hub.k_theta == "rigid"):
@@ -58,8 +59,8 @@ def model_from_config(config: Config, sections=None) -> BeamModel:
         nonlinear=config.model.nonlinear,
         strain=config.model.strain,
         membrane=config.model.membrane,
-        payload_mass=config.payload.mass,
-        payload_inertia=config.payload.inertia,
+        payload_mass=config.payload.mass if payload_mass is None else payload_mass,
+        payload_inertia=config.payload.inertia if payload_inertia is None else payload_inertia,
     )
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from rotbeam_env.config import Config, section_properties
 from rotbeam_env.envs.config import EnvConfig
 from rotbeam_env.fem import assembly, element
-from rotbeam_env.fem.model import BeamModel, build_model
+from rotbeam_env.fem.model import BeamModel
 from rotbeam_env.laws import ConstantAcceleration
 from rotbeam_env.simulate import DT_AUTO, model_from_config
 from rotbeam_env.solver.arrays import matvec
@@ -96,16 +96,9 @@ class Plant:
         # and one section per sample took 0.36 ms each, 23 of a 64-env reset's 58 ms)
         sections = section_properties(self.cfg.plant, {k: params[k] for k in self.cfg.section_keys})
         p = self.cfg.plant
-        rigid = p.hub.k_v == "rigid"
-        return build_model(
-            sections=sections,
-            length=p.beam.length,
-            hub_radius=p.beam.hub_radius,
-            n_elem=p.beam.elements,
-            rigid_hub=rigid,
-            nonlinear=p.model.nonlinear,
-            strain=p.model.strain,
-            membrane=p.model.membrane,
+        return model_from_config(
+            p,
+            sections,
             payload_mass=params.get("payload.mass", p.payload.mass),
             payload_inertia=params.get("payload.inertia", p.payload.inertia),
         )
