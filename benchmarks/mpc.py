@@ -24,6 +24,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from baselines import fmt  # the mean ± half-interval cell of benchmarks/baselines.py
+
 from agents.mpc import MPCPolicy, OracleMPCPolicy  # noqa: E402
 from agents.robust import EIPolicy, SIPolicy, ZVDDPolicy  # noqa: E402
 from rotbeam_env.envs.config import load_env_config  # noqa: E402
@@ -61,11 +63,6 @@ class WithPlant:
             self.policy.set_plant(MPCPolicy.plant_parameters(self.config, info))
             self.b0 += self.batch
         return self.policy.predict(observation, state, episode_start, deterministic)
-
-
-def fmt(s: dict, key: str, scale: float = 1.0) -> str:
-    m = s[key]
-    return f"{m['mean'] * scale:.3g} ± {(m['ci_high'] - m['mean']) * scale:.2g}"
 
 
 def main(argv=None) -> int:
