@@ -1,4 +1,4 @@
-"""The compiled step (kernels, compiled) against the numpy path it replaces, piece by piece and whole runs.
+"""The compiled step (solver.compiled) against the numpy path it replaces, piece by piece and whole runs.
 
 Two independent implementations of the same arithmetic: each comparison fails if either drifts.
 Runs cover the branches of the step: fixed point (paper beam), Newton with backtracking (the
@@ -15,8 +15,10 @@ import numpy as np
 import pytest
 
 from rotbeam_env.solver.compiled import sharing
-from rotbeam_env.solver.compiled import step as kernels
-from rotbeam_env.solver.compiled.jit import numba
+from rotbeam_env.solver.compiled.jit import AVAILABLE, numba
+from rotbeam_env.solver.compiled.lu import lu_factor, lu_solve
+from rotbeam_env.solver.compiled.propagator import propagate_mode
+from rotbeam_env.solver.compiled.strain import point_gradient, point_hessian, sparse_strain_map
 
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
@@ -25,7 +27,7 @@ from rotbeam_env.laws import make_law
 from rotbeam_env.solver.propagator import propagate_stiffness
 from rotbeam_env.fem.strain_energy import Constants, gradient, hessian
 
-pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not importable")
+pytestmark = pytest.mark.skipif(not AVAILABLE, reason="numba is not importable")
 KANE = Path(__file__).resolve().parents[1] / "configs" / "kane.yaml"
 
 
@@ -43,16 +45,16 @@ def test_lu_solve_equals_numpy_solve(n):
     J[0, 0] = 0.0
     b = rng.normal(size=n)
     LU, piv, x = np.empty((n, n)), np.empty(n, np.int64), np.empty(n)
-    kernels._lu(J, LU, piv)
-    kernels._lu_solve(LU, piv, b, x)
+    lu_factor(J, LU, piv)
+    lu_solve(LU, piv, b, x)
     assert np.allclose(x, np.linalg.solve(J, b), rtol=1e-10, atol=1e-12 * np.abs(x).max())
 
 
 def test_lu_of_a_singular_matrix_gives_nan():
     J = np.ones((4, 4))
     LU, piv, x = np.empty((4, 4)), np.empty(4, np.int64), np.empty(4)
-    kernels._lu(J, LU, piv)
-    kernels._lu_solve(LU, piv, np.ones(4), x)
+    lu_factor(J, LU, piv)
+    lu_solve(LU, piv, np.ones(4), x)
     assert np.isnan(x).all()
 
 
@@ -87,15 +89,15 @@ def test_point_gradient_and_hessian_equal_strain_energy(quartic):
     ref_H = hessian(s, Constants(*(np.array(k[n]) for n in ("EA", "EI", "EI4", "GA", "GI"))), quartic)
     g, H = np.empty(4), np.empty((4, 4))
     for p in range(s.shape[1]):
-        kernels._gradient(*s[:, p], k["EA"], k["EI"], k["EI4"], k["GA"], k["GI"], quartic, g)
-        kernels._hessian(*s[:, p], k["EA"], k["EI"], k["EI4"], k["GA"], k["GI"], quartic, H)
+        point_gradient(*s[:, p], k["EA"], k["EI"], k["EI4"], k["GA"], k["GI"], quartic, g)
+        point_hessian(*s[:, p], k["EA"], k["EI"], k["EI4"], k["GA"], k["GI"], quartic, H)
         np.testing.assert_allclose(g, ref_g[:, p], rtol=1e-12, atol=1e-12 * np.abs(ref_g).max())
         np.testing.assert_allclose(H, ref_H[:, :, p], rtol=1e-12, atol=1e-12 * np.abs(ref_H).max())
 
 
 def test_sparse_strain_map_reproduces_the_dense_map():
     model = simulate.model_from_config(load_config(overrides=["beam.elements=5"]))
-    idx, C = kernels.sparse_strain_map(model.strain_map)
+    idx, C = sparse_strain_map(model.strain_map)
     assert idx.shape[1] == 6  # an element's six dofs
     q = np.random.default_rng(2).normal(size=model.n)
     dense = (q @ model.strain_map[0]).reshape(4, -1)
@@ -112,7 +114,7 @@ MODES = [(377.0**2, 0.5, 0.01), (377.0**2, 754.0, 0.005), (377.0**2, 3000.0, 0.0
 def test_mode_propagator_equals_numpy(k, c, t):
     ref = propagate_stiffness(np.array([k]), np.array([c]), t)
     out = np.empty(8)
-    kernels._propagate_mode(k, c, t, out)
+    propagate_mode(k, c, t, out)
     want = np.array([ref.E00[0], ref.E01[0], ref.E10[0], ref.E11[0], *ref.P0[0], *ref.P2[0]])
     # P2 = t P0 - (ramp response) cancels on the stiff modes: both are exact to rounding of t P0
     cancel = np.concatenate([np.zeros(6), t * np.abs(ref.P0[0])])
@@ -222,12 +224,12 @@ def test_a_deferred_hub_jump_survives_resets_and_a_second_switch(monkeypatch):
         accel = np.random.default_rng(2).uniform(-1.0, 1.0, (12, 8))
         out = [plant.advance(a) for a in accel[:10]]
         st.t = 0.0
-        st.set_law(plant._hold(np.zeros(8), plant.omega.copy(), accel[10]), continuous=True)
-        st.set_law(plant._hold(np.zeros(8), plant.omega.copy(), accel[11]), continuous=True)  # a second switch
+        st.set_law(plant.hold(np.zeros(8), plant.omega.copy(), accel[10]), continuous=True)
+        st.set_law(plant.hold(np.zeros(8), plant.omega.copy(), accel[11]), continuous=True)  # a second switch
         idx = np.array([2, 5])
         plant.reset(idx, randomize.draw_each(cfg, k_auto, [rngs[i] for i in idx], randomize.laws(cfg, k_auto)))
         plant.omega[idx] = 0.0
-        out.append(st.advance(cfg.control.dt, plant._offsets))
+        out.append(st.advance(cfg.control.dt, plant.offsets))
         out.append(plant.advance(accel[0]))
         return np.array(out), plant.q()
 

@@ -73,13 +73,14 @@ class Plant:
         probes = {"tip_v": (tip, "disp"), "tip_v_dot": (tip, "vel"),
                   "root_strain": (row if self.per_sample else row[0], "disp")}
         zero = np.zeros(self.B)
-        self.stepper = Stepper(model=model, system=self._system(model, params), law=self._hold(zero, zero, zero),
+        self.stepper = Stepper(model=model, system=self._system(model, params), law=self.hold(zero, zero, zero),
                                h=self.h, rtol=cfg.plant.integrator.rtol, max_fixed_point=cfg.plant.integrator.max_iter,
                                probes=probes)
         self.psi = np.zeros(self.B)  # hub angle [rad]
         self.omega = np.zeros(self.B)  # hub rate [rad/s]
         self.accel = np.zeros(self.B)  # held hub acceleration [rad/s^2]
-        self._offsets = cfg.control.record_dt * np.arange(1, cfg.control.substeps + 1)
+        #: The recording instants of an interval from its start [s], (m,)
+        self.offsets = cfg.control.record_dt * np.arange(1, cfg.control.substeps + 1)
 
     # -- construction per sample --------------------------------------------------------------
     def _models(self, params: dict[str, np.ndarray]) -> BeamModel:
@@ -98,7 +99,8 @@ class Plant:
                             tuple(self.cfg.plant.damping.zeta))
 
     @staticmethod
-    def _hold(psi, omega, accel):
+    def hold(psi, omega, accel):
+        """The zero-order-hold law of one interval from psi, psi' with psi'' = accel, each (B,)."""
         # parameters are finite (B,) arrays by construction: skip the law's validation (hot path)
         return ConstantAcceleration.trusted(psi0=psi, omega0=omega, accel=accel, t0=np.zeros_like(psi))
 
@@ -124,8 +126,8 @@ class Plant:
         st.t = 0.0
         self.accel = np.asarray(accel, float).copy()
         # psi' is continuous across the interval boundary, only psi'' jumps
-        st.set_law(self._hold(np.zeros(self.B), self.omega.copy(), self.accel), continuous=True)
-        out = st.advance(self.cfg.control.dt, self._offsets)
+        st.set_law(self.hold(np.zeros(self.B), self.omega.copy(), self.accel), continuous=True)
+        out = st.advance(self.cfg.control.dt, self.offsets)
         dt = self.cfg.control.dt
         self.psi = self.psi + self.omega * dt + 0.5 * self.accel * dt**2
         self.omega = self.omega + self.accel * dt

@@ -269,21 +269,23 @@ class Stepper:
         """One substep of all samples to T1 (no breakpoint inside for any), its outputs into win,
         and the samples whose solve failed in it taken again in halves (`retry`)."""
         cur, end = np.full(self.B, self.t), np.full(self.B, T1)
-        failed, diverged = self.failed.copy(), self.diverged.copy()
-        uniform = abs(T1 - self.t - self.h) <= win.eps
-        want = uniform and len(win.ks)
-        if self._kernel is not None and T1 > self.t:  # (a uniform step's outputs come with it)
-            st = self._compiled_substep(cur, end, T1 - self.t, win.times[win.sl] if want else None)
+        rec = self.state.records
+        failed, diverged = rec.failed.copy(), rec.diverged.copy()
+        sl = win.sl
+        want = len(win.ks) and abs(T1 - self.t - self.h) <= win.eps  # (a uniform step's outputs, all at once)
+        times = win.times[sl] if want else None
+        if self._kernel is not None and T1 > self.t:  # (the outputs come with the compiled step)
+            st = self._compiled_substep(cur, end, T1 - self.t, times)
         else:
             self._apply_jump()
-            st = self._substep(cur, end, np.round(win.times[win.sl] - self.t, 12) if want else None)
+            st = self._substep(cur, end, np.round(times - self.t, 12) if want else None)
         if want:
-            win.values[win.sl] = self._dense_uniform(st, win.times[win.sl]) if st.outputs is None else st.outputs
+            win.values[sl] = self._dense_uniform(st, times) if st.outputs is None else st.outputs
         else:
             for k in win.ks:
                 win.values[k] = self.dense.at(st, win.times[k])
         # (no sample failed: nothing to retry, the common case, without the four operations)
-        retry = np.flatnonzero(self.failed & ~failed & ~self.diverged & ~diverged) if self.failed.any() else ()
+        retry = np.flatnonzero(rec.failed & ~failed & ~rec.diverged & ~diverged) if rec.failed.any() else ()
         if len(retry) and T1 > self.t:
             retry_in_halves(self, retry, T1, win)
 

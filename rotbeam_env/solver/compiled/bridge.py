@@ -1,5 +1,5 @@
-"""A Stepper's compiled stepper: packs the state and the step's constants for `step.step` and
-unpacks the result.
+"""A Stepper's compiled stepper: packs the state and the step's constants into the step kernel's
+groups (`step.step`; the groups are described there) and unpacks the result.
 
 A substep where every sample steps from the same instant over the same length (every step of a
 single sample; the uniform steps of a batch) runs in one compiled call; the rest (a batch split
@@ -18,13 +18,15 @@ from rotbeam_env.solver.arrays import contiguous
 from rotbeam_env.solver.compiled import dense as kernels_dense
 from rotbeam_env.solver.compiled import model as kernels_model
 from rotbeam_env.solver.compiled import step as kernels
+from rotbeam_env.solver.compiled.strain import sparse_strain_map
 from rotbeam_env.solver.dense import DenseOutput, Step
 from rotbeam_env.solver.state import Stats, StepperState
 from rotbeam_env.solver.step_propagators import StepPropagators, masked_curvature
 
-#: The step kernel's arguments for no pending jump (jw0, ja0, jw1, ja1) and no outputs (offsets, W, Wk, out)
-_NO_JUMP = (np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
-_NO_DENSE = (np.zeros(0), np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros((0, 1, 1)))
+#: The step kernel's groups for no pending jump and no outputs (their arrays are not read)
+_NO_JUMP = (False, np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
+_NO_DENSE = (False, np.zeros((1, 1, 1)), np.zeros((1, 1, 1)), np.zeros(0), 1.0, np.zeros((1, 1, 1)), np.zeros(1, bool),
+             np.zeros((0, 1, 1)))
 
 
 class CompiledStepper:
@@ -52,16 +54,16 @@ class CompiledStepper:
         kernel and the numpy path make new contiguous arrays, resets write in place)."""
         if self.constants is None:
             s, m = self.system, self.model
-            idx, C = kernels_model.sparse_strain_map(m.strain_map)
+            idx, C = sparse_strain_map(m.strain_map)
             k = m.constants
             consts = np.stack([np.broadcast_to(np.asarray(a, float).reshape(-1), (m.S,)) for a in
                                (k.EA, k.EI, k.EI4, k.GA, k.GI)], -1)
             self.constants = dict(
-                omega=contiguous(s.omega), c=contiguous(s.c), fA=contiguous(s.fA), fT=contiguous(s.fT),
-                Ghat=contiguous(s.Ghat), Phi=contiguous(s.Phi), idx=idx, C=C, consts=contiguous(consts),
-                weights=contiguous(m.point_weights), per_sample=m.S > 1 and m.S == s.omega.shape[0],
-                nonlinear=bool(m.nonlinear), quartic=bool(m.quartic), too_far=10.0 * m.length,
-                nq_avg=m.point_weights.size // m.n_elem if m.membrane_average else 0,
+                modal=(contiguous(s.omega), contiguous(s.c), contiguous(s.fA), contiguous(s.fT), contiguous(s.Ghat),
+                       contiguous(s.Phi)),
+                force=(bool(m.nonlinear), bool(m.quartic), idx, C, contiguous(consts), contiguous(m.point_weights),
+                       m.point_weights.size // m.n_elem if m.membrane_average else 0),
+                too_far=10.0 * m.length, per_sample=m.S > 1 and m.S == s.omega.shape[0],
             )
             _contiguous_state(state)
         return self.constants
@@ -88,41 +90,35 @@ class CompiledStepper:
         writes the step's outputs too (Step.outputs, (m, B, n_p): the values of
         DenseOutput.uniform, in the same parallel call instead of another one)."""
         d = self._constants(state)
-        Eh, P0h, P2h, qh = self._high_propagators(tau)
-        w0, w1, a1 = rates
         modal, hist, low, chord, rec, st = state.modal, state.history, state.low, state.chord, state.records, state.stats
         B, n = modal.eta.shape
         eta0, deta0 = modal.eta, modal.deta
         r0 = hist.r0.copy()
-        eta1, deta1, r1, kappa = np.empty((B, n)), np.empty((B, n)), np.empty((B, n)), np.empty((B, n))
-        k_low = np.empty((B, low.k))
-        tally = np.zeros((B, 4), np.int64)  # rho evaluations, Jacobians, curved, went to Newton
-        jump = self.jump is not None
-        jw0, ja0, jw1, ja1 = self.jump if jump else _NO_JUMP
-        self.jump = None
-        probes = self.dense.probes
-        if times is not None:
-            offsets, offsets_array = self._offsets(times, float(t0[0]))
-            W, Wk = self.dense.weights(offsets), self.dense.curvature_weights(offsets)
-            outputs = np.empty((offsets_array.shape[0], B, probes.P.shape[1]))
-        else:
-            offsets_array, W, Wk, outputs = _NO_DENSE
-        args = (
-            tau, float(t0[0]), w0, w1, a1, self.rtol, self.max_fixed_point, self.max_newton, d["too_far"],
-            eta0, deta0, r0, hist.r_prev, hist.tau_prev, hist.has_prev, low.shift, low.g1,
-            d["omega"], d["c"], Eh, P0h, P2h, qh, d["fA"], d["fT"], d["Ghat"], d["Phi"],
-            d["nonlinear"], d["quartic"], d["idx"], d["C"], d["consts"], d["weights"], d["per_sample"],
-            chord.newton, rec.failed, rec.diverged, rec.t_fail, chord.LU, chord.piv, chord.LU_ok,
-            st.max_slope, st.max_rotation, st.q_norm2_integral, rec.q_end,
-            eta1, deta1, r1, k_low, kappa, tally, d["nq_avg"],
-            jump, jw0, ja0, jw1, ja1, times is not None, W, Wk, offsets_array, self.dense.h, probes.P, probes.vel,
-            outputs,
-        )
-        kernels.step(*args)
+        result = (np.empty((B, n)), np.empty((B, n)), np.empty((B, n)), np.empty((B, low.k)), np.empty((B, n)),
+                  np.zeros((B, 4), np.int64))  # eta1, deta1, r1, k_low, kappa, tally
+        jump, self.jump = (_NO_JUMP if self.jump is None else (True, *self.jump)), None
+        dense = _NO_DENSE if times is None else self._dense_group(times, float(t0[0]), B)
+        kernels.step((
+            (tau, float(t0[0]), self.rtol, self.max_fixed_point, self.max_newton, d["too_far"], d["per_sample"]),
+            rates, d["modal"], d["force"], self._high_propagators(tau), (eta0, deta0),
+            (r0, hist.r_prev, hist.tau_prev, hist.has_prev), (low.shift, low.g1),
+            (chord.newton, chord.LU, chord.piv, chord.LU_ok),
+            (rec.failed, rec.diverged, rec.t_fail, rec.q_end, st.max_slope, st.max_rotation, st.q_norm2_integral),
+            result, jump, dense,
+        ))
+        eta1, deta1, r1, k_low, kappa, tally = result
         modal.eta, modal.deta, hist.r0 = eta1, deta1, r1
         curved = _count(st, tally)
         return Step(t0, t1, eta0, deta0, r0, r1, k_low, kappa if curved else None,
-                    outputs if times is not None else None)
+                    dense[-1] if times is not None else None)
+
+    def _dense_group(self, times: np.ndarray, t0: float, B: int) -> tuple:
+        """The step kernel's dense group for the output instants `times` of a step from t0."""
+        offsets, offsets_array = self._offsets(times, t0)
+        probes = self.dense.probes
+        out = np.empty((offsets_array.shape[0], B, probes.P.shape[1]))
+        return (True, self.dense.weights(offsets), self.dense.curvature_weights(offsets), offsets_array, self.dense.h,
+                probes.P, probes.vel, out)
 
     def defer_jump(self, before: tuple, after: tuple) -> None:
         """set_law(continuous)'s jump of the hub terms from (psi', psi'') = before to after ((B,)
@@ -137,12 +133,10 @@ class CompiledStepper:
         dense output already); failed samples are left alone."""
         if self.jump is None:
             return
-        w0, a0, w1, a1 = self.jump
-        self.jump = None
+        jump, self.jump = self.jump, None
         d = self._constants(state)
         m, h = state.modal, state.history
-        kernels_model.hub_jump(w0, a0, w1, a1, d["fA"], d["fT"], d["Ghat"], m.eta, m.deta, state.records.failed,
-                               h.r0, h.r_prev)
+        kernels_model.hub_jump(jump, d["modal"], m.eta, m.deta, state.records.failed, h.r0, h.r_prev)
 
     def _offsets(self, times: np.ndarray, t0: float) -> tuple[tuple, np.ndarray]:
         """The offsets of output instants in a step from t0, as a tuple (the weights' cache key) and
@@ -160,9 +154,9 @@ class CompiledStepper:
         offsets, offsets_array = self._offsets(times, float(st.t0[0]))
         W = self.dense.weights(offsets)
         Wk = None if st.kappa is None else self.dense.curvature_weights(offsets)
-        c = contiguous(self.system.c) if self.constants is None else self.constants["c"]
+        c = contiguous(self.system.c) if self.constants is None else self.constants["modal"][1]
         probes = self.dense.probes
-        return kernels_dense.dense_uniform(W, Wk, st.eta0, st.deta0, st.r0, st.r1, st.kappa, st.k_low, c,
+        return kernels_dense.dense_uniform(W, Wk, (st.eta0, st.deta0, st.r0), (st.r1, st.kappa, st.k_low), c,
                                            offsets_array, self.dense.h, probes.P, probes.vel)
 
 

@@ -1,7 +1,14 @@
-"""Compiled dense output of a uniform step for `compiled` (numba): the probes at given offsets of
-a step that every sample took from the same instant over the same length.
+"""Compiled dense output of a uniform step (numba): the probes at given offsets of a step that every
+sample took from the same instant over the same length.
 
-dense.DenseOutput._dense_uniform is the reference (tests/test_kernels.py compares whole runs).
+solver.dense.DenseOutput.uniform is the reference (tests/test_kernels.py compares whole runs). The
+outputs come as one group, as `bridge` packs it:
+
+    dense = (on, W, Wk, offsets, h, P, vel, out)   whether to write them; the weights (B, m n_p, 4 n)
+            of (eta0, eta0', r0, r1 - r0) on the modes above k and (B, m n_p, n) of kappa; the
+            offsets (m,) into a step of length h; the modal probes (B, n_p, n), which are
+            velocities (n_p,); the outputs (m, B, n_p)
+
 Shapes: B samples, n modes, k re-linearised low modes, m offsets, n_p probes.
 """
 from __future__ import annotations
@@ -9,17 +16,20 @@ from __future__ import annotations
 import numpy as np
 
 from rotbeam_env.solver.compiled.jit import jit as _jit
-from rotbeam_env.solver.compiled.propagator import _propagate_mode
+from rotbeam_env.solver.compiled.propagator import propagate_mode
 
 
-# -- dense output of a uniform step (dense.DenseOutput._dense_uniform) ------------------------------
 @_jit()
-def _dense_sample(bi, W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel, out, pm, xe, xd, x):
-    """The probes of sample bi at `offsets` (m,) of a uniform step h into out[:, bi] (m, n_p): the
-    cached weights W (B, m n_p, 4 n) of (eta0, eta0', r0, r1 - r0) on the modes above k, the
-    curvature weights Wk (B, m n_p, n) of kappa, and the k re-linearised low modes from their own
-    propagators. Scratch: pm (8,), xe, xd (k,), x (4 n). Shared by `_dense_uniform_kernel` and
-    the step (kernels._step, which writes a uniform step's outputs with it)."""
+def dense_sample(bi, dense, has_kappa, start, end, c, scratch):
+    """The probes of sample bi at the offsets of a uniform step into out[:, bi] (m, n_p): the cached
+    weights on the modes above k, the curvature weights of kappa where has_kappa, and the k
+    re-linearised low modes from their own propagators. start = (eta0, deta0, r0), end = (r1,
+    kappa, k_low) (B, n) and (B, k); c (B, n) the damping; scratch = (pm (8,), xe, xd (k,), x (4 n)).
+    Shared by `dense_uniform` and the step kernel, which writes a uniform step's outputs with it."""
+    _, W, Wk, offsets, h, P, vel, out = dense
+    eta0, deta0, r0 = start
+    r1, kappa, k_low = end
+    pm, xe, xd, x = scratch
     k = k_low.shape[1]
     n = eta0.shape[1]
     n_p = P.shape[1]
@@ -28,7 +38,7 @@ def _dense_sample(bi, W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, of
     for o in range(offsets.shape[0]):
         t = offsets[o]
         for j in range(k):
-            _propagate_mode(k_low[bi, j], c[bi, j], t, pm)
+            propagate_mode(k_low[bi, j], c[bi, j], t, pm)
             ramp_e, ramp_d = t * pm[4] - pm[6], t * pm[5] - pm[7]
             dr = (r1[bi, j] - r0[bi, j]) / h
             xe[j] = pm[0] * eta0[bi, j] + pm[1] * deta0[bi, j] + pm[4] * r0[bi, j] + ramp_e * dr
@@ -47,24 +57,21 @@ def _dense_sample(bi, W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, of
 
 
 @_jit()
-def _dense_uniform_kernel(W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel, out):
-    """Probe values at `offsets` (m,) of a uniform step h into out (m, B, n_p), every sample
-    (`_dense_sample`)."""
-    B, k = k_low.shape
-    pm = np.empty(8)
-    xe = np.empty(k)
-    xd = np.empty(k)
-    x = np.empty(4 * eta0.shape[1])
+def _dense_uniform_kernel(dense, has_kappa, start, end, c):
+    """Probe values at the offsets of a uniform step into dense's out (m, B, n_p), every sample."""
+    B, k = end[2].shape
+    scratch = (np.empty(8), np.empty(k), np.empty(k), np.empty(4 * start[0].shape[1]))
     for bi in range(B):
-        _dense_sample(bi, W, Wk, has_kappa, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel, out, pm, xe, xd, x)
+        dense_sample(bi, dense, has_kappa, start, end, c, scratch)
 
 
-def dense_uniform(W, Wk, eta0, deta0, r0, r1, kappa, k_low, c, offsets, h, P, vel) -> np.ndarray:
-    """All outputs of a uniform step, (m, B, n_p) (as dense.DenseOutput._dense_uniform); Wk, kappa
-    None when no sample carries the curvature term."""
+def dense_uniform(W, Wk, start, end, c, offsets, h, P, vel) -> np.ndarray:
+    """All outputs of a uniform step, (m, B, n_p) (as DenseOutput.uniform); start = (eta0, deta0, r0),
+    end = (r1, kappa, k_low) with Wk and kappa None when no sample carries the curvature term."""
+    r1, kappa, k_low = end
     out = np.empty((offsets.shape[0], k_low.shape[0], P.shape[1]))
     has = kappa is not None
     if not has:
         Wk, kappa = np.zeros((1, 1, 1)), np.zeros((1, 1))
-    _dense_uniform_kernel(W, Wk, has, eta0, deta0, r0, r1, kappa, k_low, c, offsets, float(h), P, vel, out)
+    _dense_uniform_kernel((True, W, Wk, offsets, float(h), P, vel, out), has, start, (r1, kappa, k_low), c)
     return out

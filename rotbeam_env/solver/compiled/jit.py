@@ -26,8 +26,8 @@ FASTMATH = {"reassoc", "contract", "nsz"}
 
 
 #: The kernels' source files, fingerprinted together by `guard_cache`.
-KERNEL_SOURCES = ("solver/compiled/model.py", "solver/compiled/propagator.py", "solver/compiled/lu.py",
-                  "solver/compiled/step.py", "solver/compiled/dense.py", "envs/kernels.py")
+KERNEL_SOURCES = ("solver/compiled/strain.py", "solver/compiled/model.py", "solver/compiled/propagator.py",
+                  "solver/compiled/lu.py", "solver/compiled/step.py", "solver/compiled/dense.py", "envs/kernels.py")
 
 
 def guard_cache(root: Path | None = None) -> None:

@@ -1,5 +1,5 @@
-"""Compiled LU factors and solves of a small dense matrix (numba), for the chord Newton of `kernels`:
-the factors of its Jacobian (`kernels_model._jacobian`) and a solve per iteration.
+"""Compiled LU factors and solves of a small dense matrix (numba), for the chord Newton of `step`:
+the factors of its Jacobian (`model.jacobian`) and a solve per iteration.
 """
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from rotbeam_env.solver.compiled.jit import jit as _jit
 
 
 @_jit()
-def _lu(J, LU, piv):
+def lu_factor(J, LU, piv):
     """LU = P J by Doolittle with partial pivoting (row k swapped with piv[k]); NaN factors where a
     pivot is exactly zero (singular), so that a solve gives NaN, as an inverse would. Four rows
     are eliminated per pass over the pivot row (one load of it for four updates): measured on
@@ -56,8 +56,8 @@ def _lu(J, LU, piv):
 
 
 @_jit(inline=True)
-def _lu_solve(LU, piv, b, x):
-    """x = J^-1 b from the factors of `_lu`."""
+def lu_solve(LU, piv, b, x):
+    """x = J^-1 b from the factors of `lu_factor`."""
     n = b.shape[0]
     x[:] = b
     for k in range(n):

@@ -1,4 +1,4 @@
-"""Compiled exact propagators of one mode for `kernels` (numba): propagator.propagate_stiffness
+"""Compiled exact propagators of one mode for the step kernel (numba): propagator.propagate_stiffness
 and propagator.curvature_response per mode (tests/test_kernels.py compares them)."""
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def _expm4(Z, F):
 
 
 @_jit()
-def _propagate_mode(k, c, t, out):
+def propagate_mode(k, c, t, out):
     """out = (E00, E01, E10, E11, P0_eta, P0_deta, P2_eta, P2_deta) of a mode of stiffness k [1/s^2]."""
     if abs(k) * t * t < 1e-2 and t > 0.0:
         sigma = math.sqrt(max(abs(k), 1e-300))
@@ -74,8 +74,8 @@ def _propagate_mode(k, c, t, out):
 
 
 @_jit()
-def _curvature_mode(pe, k, c, omega, t, h, out2):
-    """propagator.curvature_response of one mode with the mask of Stepper._curvature_of."""
+def curvature_mode(pe, k, c, omega, t, h, out2):
+    """propagator.curvature_response of one mode with the mask of step_propagators.masked_curvature."""
     y0 = pe[4]
     y1 = t * pe[4] - pe[6]
     y2 = (0.5 * t * t - c * y1 - y0) / k
