@@ -2,15 +2,18 @@
 
 The single environment is this with B = 1 and the vector environment with B = num_envs: the
 physics is written once. Every array is batch first. Randomness comes only from the generator
-passed in (the env's np_random).
+passed in (the env's np_random). The running metrics' arithmetic is rotbeam_env.envs.metrics'
+(METRICS re-exported here), the compiled observation and bookkeeping rotbeam_env.envs.kernels'.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 from rotbeam_env.envs import kernels as kernels_env
-from rotbeam_env.envs import randomize, rewards
+from rotbeam_env.envs import metrics, randomize, rewards
 from rotbeam_env.envs.config import MEASURED, EnvConfig
+from rotbeam_env.envs.metrics import METRICS, finite
 from rotbeam_env.envs.noise import NoiseBlocks
 from rotbeam_env.envs.plant import Plant, fibre_distance
 from rotbeam_env.fem import corotational
@@ -19,14 +22,6 @@ __all__ = ["Core", "FULL_MODES", "MEASURED", "METRICS"]  # (MEASURED: the measur
 
 #: Modes whose tip contributions (displacement, velocity) the "full" mode adds.
 FULL_MODES = 4
-#: Reward-independent metrics (docs/agents.md), one value per episode.
-METRICS = ("final_angle_error", "final_rate_error", "residual_rms", "residual_peak", "peak_tip_deflection",
-           "peak_root_strain", "settling_time", "constraint_violations")
-
-
-def _finite(x: np.ndarray) -> np.ndarray:
-    """x with every non-finite entry replaced by 0."""
-    return np.where(np.isfinite(x), x, 0.0)
 
 
 class Core:
@@ -57,8 +52,21 @@ class Core:
         self.started = np.zeros(self.B, bool)
         # running metric accumulators, (B,) each; "settled": since when the tip and the hub have stayed
         # inside the settling tolerances [s] (inf: not now); the co-rotational validity record
-        self.m = {k: np.zeros(self.B) for k in ("peak_tip", "peak_strain", "res_sq", "res_time", "res_peak", "max_abs",
-                                                "settled", "violations", "max_axial", "max_chord_rotation")}
+        self.m = {
+            k: np.zeros(self.B)
+            for k in (
+                "peak_tip",
+                "peak_strain",
+                "res_sq",
+                "res_time",
+                "res_peak",
+                "max_abs",
+                "settled",
+                "violations",
+                "max_axial",
+                "max_chord_rotation",
+            )
+        }
         self._corotational = cfg.plant.model.strain == "corotational" and cfg.plant.model.nonlinear
         self._noise = None  # NoiseBlocks, made with the noise columns (_scales' caller)
         self._no_noise = np.zeros((0, 0))  # (kernels_env.observe's stand-ins for no noise, no modal entries)
@@ -173,18 +181,23 @@ class Core:
         newly = self._interval_end(rec, before, hub0)
         if self._accel:  # tip acceleration: backward difference over the last recording step
             vdot0 = rec[-2, :, 1] if rec.shape[0] > 1 else vdot0
-            a = _finite((rec[-1, :, 1] - vdot0) / cfg.control.record_dt)
+            a = finite((rec[-1, :, 1] - vdot0) / cfg.control.record_dt)
             self.tip_accel = np.where(self.diverged, self.tip_accel, a)  # (kept once diverged, as the signals)
         if self._corotational:  # the element strains of the interval's end state (fem.corotational)
             strain, rotation = corotational.validity(self.plant.model, self.plant.q())
-            self.m["max_axial"] = np.maximum(self.m["max_axial"], _finite(strain))
-            self.m["max_chord_rotation"] = np.maximum(self.m["max_chord_rotation"], _finite(rotation))
+            self.m["max_axial"] = np.maximum(self.m["max_axial"], finite(strain))
+            self.m["max_chord_rotation"] = np.maximum(self.m["max_chord_rotation"], finite(rotation))
         self.t = self.t + dt
         self.last_action = action.copy()
         r = rewards.reward(
-            cfg.reward, dt / self.T_s, tip_v=self.signals[:, 0] / self.v_s,
-            angle_error=(self.target - self.plant.psi) / self.psi_s, rate_=self.plant.omega / self.rate_s,
-            action=action, after=self.t > self.T0 + 1e-9, diverged=newly,
+            cfg.reward,
+            dt / self.T_s,
+            tip_v=self.signals[:, 0] / self.v_s,
+            angle_error=(self.target - self.plant.psi) / self.psi_s,
+            rate_=self.plant.omega / self.rate_s,
+            action=action,
+            after=self.t > self.T0 + 1e-9,
+            diverged=newly,
             last=self.t >= self._t_last,
         )
         if cfg.reward.termination == "bound" and newly.any():
@@ -192,9 +205,16 @@ class Core:
             steps_left = np.rint((self._t_last + 1e-9 - self.t[i]) / dt).astype(int)
             a = cfg.control.max_accel
             r[i] -= rewards.termination_bound(
-                cfg.reward, dt / self.T_s, dt=dt, steps_left=steps_left, t=self.t[i], T0=self.T0[i],
-                angle_error=(self.target[i] - self.plant.psi[i]) / self.psi_s, rate_=self.plant.omega[i] / self.rate_s,
-                accel=(a / self.psi_s, a / self.rate_s), vibration_max=(self._max_v / self.v_s) ** 2,
+                cfg.reward,
+                dt / self.T_s,
+                dt=dt,
+                steps_left=steps_left,
+                t=self.t[i],
+                T0=self.T0[i],
+                angle_error=(self.target[i] - self.plant.psi[i]) / self.psi_s,
+                rate_=self.plant.omega[i] / self.rate_s,
+                accel=(a / self.psi_s, a / self.rate_s),
+                vibration_max=(self._max_v / self.v_s) ** 2,
             )
         return r, newly
 
@@ -204,50 +224,61 @@ class Core:
         divergence (a failed solve, a non-finite record, a tip beyond limits.max_deflection), the
         signals at its end (kept at their last values once diverged: finite by construction), and the
         running metrics, settling and strain violations included. Returns the episodes that diverged
-        in it, (B,). Compiled where the integrator's kernels are (`kernels_env.interval_end`, the same
-        arithmetic per episode)."""
+        in it, (B,). `metrics.interval_end`, or compiled where the integrator's kernels are
+        (`kernels_env.interval_end`, the same arithmetic per episode)."""
         m = self.m
         tol_v, tol_e, allow = self._settle_tol
         psi0, w0 = hub0
         a = self.plant.accel
         if self.plant.stepper.compiled:  # the bookkeeping follows the integrator's path
             newly = np.empty(self.B, bool)
-            kernels_env.interval_end(rec, self.t, self._rec_offsets[: rec.shape[0], 0], self.T0,
-                                     float(self.cfg.settle), self._max_v, self.plant.failed, failed_before,
-                                     self.diverged, self.signals, m["peak_tip"], m["peak_strain"], m["res_sq"],
-                                     m["res_time"], m["res_peak"], m["max_abs"], newly, self.target, psi0, w0, a,
-                                     tol_v, tol_e, allow, m["settled"], m["violations"])
+            kernels_env.interval_end(
+                rec,
+                self.t,
+                self._rec_offsets[: rec.shape[0], 0],
+                self.T0,
+                float(self.cfg.settle),
+                self._max_v,
+                self.plant.failed,
+                failed_before,
+                self.diverged,
+                self.signals,
+                m["peak_tip"],
+                m["peak_strain"],
+                m["res_sq"],
+                m["res_time"],
+                m["res_peak"],
+                m["max_abs"],
+                newly,
+                self.target,
+                psi0,
+                w0,
+                a,
+                tol_v,
+                tol_e,
+                allow,
+                m["settled"],
+                m["violations"],
+            )
             return newly
-        end = rec[-1]
-        bad = (self.plant.failed & ~failed_before) | ~np.isfinite(end).all(-1) | (np.abs(end[:, 0]) > self._max_v)
-        newly = bad & ~self.diverged
-        self.diverged |= bad
-        self.signals = np.where(self.diverged[:, None], self.signals, end)
-        t_rec = self.t[None, :] + self._rec_offsets[: rec.shape[0]]
-        av = np.abs(_finite(rec[..., 0]))
-        ae = np.abs(_finite(rec[..., 2]))
-        T0 = self.T0[None, :] + 1e-9
-        during = t_rec <= T0
-        settling = ~during & (t_rec <= T0 + self.cfg.settle)
-        sv = av * settling  # (|v| >= 0 and finite: the product masks like np.where)
-        m["peak_tip"] = np.maximum(m["peak_tip"], (av * during).max(0))
-        m["peak_strain"] = np.maximum(m["peak_strain"], (ae * during).max(0))
-        m["res_sq"] += (sv * sv).sum(0)
-        m["res_time"] += settling.sum(0)
-        m["res_peak"] = np.maximum(m["res_peak"], sv.max(0))
-        m["max_abs"] = np.maximum(m["max_abs"], av.max(0))
-        # settling: the first instant of the last run inside both tolerances (inf while outside);
-        # hub angle at the recorded instants exactly, under the interval's constant acceleration
-        tau = self._rec_offsets[: rec.shape[0]]
-        e = np.abs(self.target - (psi0 + w0 * tau + 0.5 * a * tau**2))
-        out = (av > tol_v) | (e > tol_e)  # (m, B)
-        s = np.where(np.isinf(m["settled"]), t_rec[0], m["settled"])  # (if inside throughout)
-        if out.any():
-            k = rec.shape[0] - 1 - np.argmax(out[::-1], 0)  # the last instant outside
-            after = np.where(k + 1 < rec.shape[0], t_rec[np.minimum(k + 1, rec.shape[0] - 1), np.arange(self.B)], np.inf)
-            s = np.where(out.any(0), after, s)
-        m["settled"] = s
-        m["violations"] += (ae > allow).any(0)  # control intervals, not instants
+        newly, self.signals = metrics.interval_end(
+            rec,
+            self.t,
+            self._rec_offsets[: rec.shape[0]],
+            self.T0,
+            self.cfg.settle,
+            self._max_v,
+            self.plant.failed,
+            failed_before,
+            self.diverged,
+            self.signals,
+            m,
+            self.target,
+            psi0,
+            w0,
+            a,
+            self._settle_tol,
+        )
         return newly
 
     # -- outputs ---------------------------------------------------------------------------------------
@@ -264,16 +295,36 @@ class Core:
                     self._noise = NoiseBlocks(self.B, k, min(self.cfg.max_episode_steps + 2, 512))
                 noise = self._noise.draw(rngs, idx)
             else:
-                noise = np.array([rngs[i].standard_normal(k) for i in idx]) if idx.size > 1 else rngs[idx[0]].standard_normal((1, k))
+                noise = (
+                    np.array([rngs[i].standard_normal(k) for i in idx])
+                    if idx.size > 1
+                    else rngs[idx[0]].standard_normal((1, k))
+                )
         extra = self._extra_entries()
         b = self.cfg.limits.observation_bound
         if self.plant.stepper.compiled:  # one compiled call, the same arithmetic (kernels_env.observe)
             out = np.empty((idx.size, self._row_size), np.float32)
-            kernels_env.observe(idx, self.target, self.plant.psi, self.plant.omega, self.T0, self.t, self.signals,
-                                self._signal_scales, self._obs_task, self.last_action, self.psi_s, self.rate_s,
-                                self.T_s, self._noise_cols, self._noise_std,
-                                self._no_noise if noise is None else noise,
-                                self._no_modes if extra is None else extra, float(b), out)
+            kernels_env.observe(
+                idx,
+                self.target,
+                self.plant.psi,
+                self.plant.omega,
+                self.T0,
+                self.t,
+                self.signals,
+                self._signal_scales,
+                self._obs_task,
+                self.last_action,
+                self.psi_s,
+                self.rate_s,
+                self.T_s,
+                self._noise_cols,
+                self._noise_std,
+                self._no_noise if noise is None else noise,
+                self._no_modes if extra is None else extra,
+                float(b),
+                out,
+            )
             return out if self._cols is None else out[:, self._cols]
         obs = np.empty((self.B, self._row_size))
         obs[:, 0] = (self.target - self.plant.psi) / self.psi_s
@@ -283,13 +334,13 @@ class Core:
         obs[:, 6:8] = self._obs_task  # target / psi_s, T0 / T_s: fixed over an episode
         obs[:, 8] = self.last_action
         if extra is not None:
-            obs[:, len(MEASURED):] = extra
+            obs[:, len(MEASURED) :] = extra
         if noise is not None:
             if idx.size == self.B:  # (every episode, in order: a slice, not a fancy-index scatter)
                 obs[:, self._noise_cols] += self._noise_std * noise
             else:
                 obs[idx[:, None], self._noise_cols] += self._noise_std * noise
-        out = _finite(obs[idx] if idx.size < self.B else obs)
+        out = finite(obs[idx] if idx.size < self.B else obs)
         out = np.clip(out, -b, b, out=out).astype(np.float32)
         return out if self._cols is None else out[:, self._cols]
 
@@ -300,7 +351,10 @@ class Core:
         if self.cfg.observation == "full":
             st = self.plant.stepper
             k = self.mode_tip.size
-            parts += [st.eta[:, :k] * self.mode_tip / self.v_s, st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w)]
+            parts += [
+                st.eta[:, :k] * self.mode_tip / self.v_s,
+                st.deta[:, :k] * self.mode_tip / (self.v_s * self.mode_w),
+            ]
         return np.concatenate(parts, axis=1) if parts else None
 
     def metrics(self) -> dict[str, np.ndarray]:
@@ -310,17 +364,7 @@ class Core:
         and |psi* - psi| <= settle_angle have held until now; inf for an episode outside them now (one
         that never settled) or diverged. constraint_violations: the control intervals with
         |root strain| > limits.strain_allowable at a recorded instant."""
-        m = self.m
-        return {
-            "final_angle_error": np.abs(self.target - self.plant.psi),
-            "final_rate_error": np.abs(self.plant.omega),
-            "residual_rms": np.sqrt(m["res_sq"] / np.maximum(m["res_time"], 1)),
-            "residual_peak": m["res_peak"].copy(),
-            "peak_tip_deflection": m["peak_tip"].copy(),
-            "peak_root_strain": m["peak_strain"].copy(),
-            "settling_time": np.where(self.diverged, np.inf, m["settled"]),
-            "constraint_violations": m["violations"].copy(),
-        }
+        return metrics.metric_values(self.m, self.target, self.plant.psi, self.plant.omega, self.diverged)
 
     def info(self, copy: bool = True) -> dict[str, np.ndarray]:
         """Per-episode information, each (B,): parameters, flags, physical signals, running metrics
@@ -328,8 +372,14 @@ class Core:
         L = self.cfg.plant.beam.length
         out = dict(self.params)
         out.update(
-            t=self.t, psi=self.plant.psi, psi_dot=self.plant.omega, target=self.target, T0=self.T0,
-            tip_v=self.signals[:, 0], tip_v_dot=self.signals[:, 1], root_strain=self.signals[:, 2],
+            t=self.t,
+            psi=self.plant.psi,
+            psi_dot=self.plant.omega,
+            target=self.target,
+            T0=self.T0,
+            tip_v=self.signals[:, 0],
+            tip_v_dot=self.signals[:, 1],
+            root_strain=self.signals[:, 2],
             diverged=self.diverged,
         )
         if self._accel:
