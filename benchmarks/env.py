@@ -9,7 +9,9 @@ For each id (or --env ID):
   (c) 64 single environments (gym.make) stepped one after the other in this process, fewer steps:
       the ratio (b) / (c) is what batching buys per environment step;
   (d) one environment on the numpy path (ROTBEAM_KERNEL=numpy): the ratio (a) / (d) is what the
-      compiled step (rotbeam_env.solver.compiled.step) buys.
+      compiled step (rotbeam_env.solver.compiled.step) buys;
+  (e) with --numpy-batched, (b) on the numpy path: the ratio (b) / (e) is what the compiled step
+      buys a batch.
 "(b) kernel" is the share of (b)'s wall time spent in the compiled step (rotbeam_env.solver.compiled.step.step,
 timed in one more run); the rest is the env's numpy side and the resets. "(b) steal" is the share
 of the machine's CPU time the hypervisor took during (b) (/proc/stat): on a shared VM it is what
@@ -19,7 +21,7 @@ makes the batched figure vary by 2x from minute to minute.
 Episodes that end are reset inside the timed loop (as in training). Real-time factor = simulated
 seconds (config.control.dt per step) / wall seconds. Medians of --repeats. Targets: on
 SlewFlexible-v0 one env >= 50x real time, 64 batched envs >= 1000x real time aggregate. Run:
-    python benchmarks/env.py [--steps 400] [--repeats 3] [--env ID] [--quick] [--sharing]
+    python benchmarks/env.py [--steps 400] [--repeats 3] [--env ID] [--quick] [--sharing] [--numpy-batched]
 """
 
 from __future__ import annotations
@@ -106,17 +108,18 @@ def bench_single(env_id, steps, repeats, rng, path="numba"):
     return steps / wall, steps * dt / wall, dt
 
 
-def bench_batched(env_id, steps, repeats, rng, threads=None):
-    """(b) on `threads` threads (None: the solver's default)."""
+def bench_batched(env_id, steps, repeats, rng, threads=None, path="numba"):
+    """(b) on `threads` threads (None: the solver's default), on the compiled path or the numpy one."""
     sharing.set_threads(threads)
     try:
-        return _bench_batched(env_id, steps, repeats, rng)
+        return _bench_batched(env_id, steps, repeats, rng, path)
     finally:
         sharing.set_threads(None)
 
 
-def _bench_batched(env_id, steps, repeats, rng):
-    envs = gym.make_vec(env_id, num_envs=N_BATCH, vectorization_mode="vector_entry_point")
+def _bench_batched(env_id, steps, repeats, rng, path):
+    with kernel(path):
+        envs = gym.make_vec(env_id, num_envs=N_BATCH, vectorization_mode="vector_entry_point")
     envs.reset(seed=0)
     actions = SCALE * rng.uniform(-1.0, 1.0, (steps, N_BATCH, 1)).astype(np.float32)
     envs.step(actions[0])  # warm-up
@@ -180,6 +183,9 @@ def main():
     ap.add_argument(
         "--sharing", action="store_true", help="also (b) with helper threads instead of OpenMP, alternately: the ratio"
     )
+    ap.add_argument(
+        "--numpy-batched", action="store_true", help="also (e): (b) on the numpy path, and the ratio (b) / (e)"
+    )
     args = ap.parse_args()
     if args.quick:
         args.steps, args.repeats = 60, 2
@@ -207,9 +213,13 @@ def main():
         sc, rtc = bench_loop(env_id, loop_steps, args.repeats, rng)
         sd, rtd, _ = bench_single(env_id, loop_steps * 2, args.repeats, rng, path="numpy")
         rows.append((env_id, rta, rtb, steal))
+        numpy_batched = ""
+        if args.numpy_batched:
+            _, rte, _, _ = bench_batched(env_id, loop_steps * 2, args.repeats, rng, path="numpy")
+            numpy_batched = f"   (e) RT agg {rte:.0f}  (b)/(e) {rtb / rte:.1f}"
         print(
             f"{env_id:30s} {dt:6.3f} {sa:12.0f} {rta:8.1f} {sb:12.0f} {rtb:11.0f} {rtb1:11.0f} {rtb / rtb1:8.2f} {share:10.0%} {steal:9.0%} {sc:12.0f} {rtc:11.1f} {sb / sc:8.1f} "
-            f"{rtd:7.1f} {sa / sd:8.1f}",
+            f"{rtd:7.1f} {sa / sd:8.1f}" + numpy_batched,
             flush=True,
         )
     if args.sharing:

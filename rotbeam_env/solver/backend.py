@@ -42,20 +42,13 @@ def threads() -> int:
 
 def use_compiled(kernel: str, model=None) -> bool:
     """Whether a Stepper with `kernel` ("auto", "numba" or "numpy") on `model` takes the compiled path;
-    prints a notice on a terminal before the first compilation on this machine. The co-rotational
-    strain energy runs on the numpy path only (the kernels hold the moderate-rotation energies)."""
+    prints a notice on a terminal before the first compilation on this machine. Every model runs on
+    both paths (`model` is accepted for the callers' sake; no model needs the numpy path)."""
     global _NOTICE_GIVEN
     if kernel not in KERNELS:
         raise ValueError(f"Stepper.kernel: {kernel!r} is not one of 'auto', 'numba', 'numpy'")
     if kernel == "numba" and not AVAILABLE:
         raise ValueError("Stepper.kernel: 'numba' asked for, but numba is not importable")
-    if model is not None and model.nonlinear and model.strain == "corotational":
-        if kernel == "numba":
-            raise ValueError(
-                "Stepper.kernel: 'numba' asked for, but model.strain = 'corotational' runs on the "
-                "numpy path only (use kernel 'auto' or 'numpy')"
-            )
-        return False
     use = kernel == "numba" or (kernel == "auto" and compiled_enabled())
     if use and not _NOTICE_GIVEN and sys.stderr.isatty() and not compiled_cached():
         print(

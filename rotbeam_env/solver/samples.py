@@ -19,6 +19,8 @@ def replace_model_rows(model: BeamModel, idx, new: BeamModel, B: int) -> None:
         raise ValueError(f"reset_samples: a per-sample model needs a Stepper model with S = B = {B} sections")
     for name in MODEL_ARRAYS:
         getattr(model, name)[idx] = getattr(new, name)
+    if model.rotary_mass is not None:  # (the co-rotational model's, with the sample's own J_p)
+        model.rotary_mass[idx] = new.rotary_mass
     for mine, part in zip(model.loads, new.loads):
         mine[idx] = part
     for name in SECTION_CONSTANTS:

@@ -24,6 +24,7 @@ from rotbeam_env.fem.modal import modal_system, rotating_frequencies
 from rotbeam_env.fem.model import build_model, internal_force, nonlinear_energy, spin_mass, stiffness, tangent
 from rotbeam_env.laws import make_law
 from rotbeam_env.section.constants import direct_section
+from rotbeam_env.solver.compiled.jit import AVAILABLE
 from rotbeam_env.solver.stepper import Stepper
 
 KANE = Path(__file__).resolve().parents[2] / "configs" / "kane.yaml"
@@ -267,6 +268,6 @@ def test_config_and_kernel_choice():
         build_model(sections=KANE_SECTION, length=10.0, hub_radius=0.0, n_elem=4, strain="exact")
     system = modal_system(model, 0.0, 0.0, 0.0, (0.0, 0.0))
     law = make_law("constant", omega=0.0)
-    with pytest.raises(ValueError, match="numpy path only"):
-        Stepper(model=model, system=system, law=law, h=1e-2, kernel="numba")
-    assert Stepper(model=model, system=system, law=law, h=1e-2, kernel="auto").compiled is False
+    assert Stepper(model=model, system=system, law=law, h=1e-2, kernel="numpy").compiled is False
+    if AVAILABLE:  # both paths hold the co-rotational energy (tests/solver/test_kernels_corotational.py)
+        assert Stepper(model=model, system=system, law=law, h=1e-2, kernel="numba").compiled is True

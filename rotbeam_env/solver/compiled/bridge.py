@@ -16,6 +16,7 @@ import numpy as np
 from rotbeam_env.fem.modal import ModalSystem
 from rotbeam_env.fem.model import BeamModel
 from rotbeam_env.solver.arrays import contiguous
+from rotbeam_env.solver.compiled import corotational as kernels_corotational
 from rotbeam_env.solver.compiled import dense as kernels_dense
 from rotbeam_env.solver.compiled import model as kernels_model
 from rotbeam_env.solver.compiled import step as kernels
@@ -94,6 +95,8 @@ class CompiledStepper:
                     contiguous(consts),
                     contiguous(m.point_weights),
                     m.point_weights.size // m.n_elem if m.membrane_average else 0,
+                    kernels_corotational.group(m),
+                    _rotary_group(m),
                 ),
                 too_far=10.0 * m.length,
                 per_sample=m.S > 1 and m.S == s.omega.shape[0],
@@ -166,7 +169,17 @@ class CompiledStepper:
                 (r0, hist.r_prev, hist.tau_prev, hist.has_prev),
                 (low.shift, low.g1),
                 (chord.newton, chord.LU, chord.piv, chord.LU_ok),
-                (rec.failed, rec.diverged, rec.t_fail, rec.q_end, st.max_slope, st.max_rotation, st.q_norm2_integral),
+                (
+                    rec.failed,
+                    rec.diverged,
+                    rec.t_fail,
+                    rec.q_end,
+                    st.max_slope,
+                    st.max_rotation,
+                    st.q_norm2_integral,
+                    st.max_strain,
+                    st.max_local_rotation,
+                ),
                 result,
                 jump,
                 dense,
@@ -211,7 +224,10 @@ class CompiledStepper:
         jump, self.jump = self.jump, None
         d = self._constants(state)
         m, h = state.modal, state.history
-        kernels_model.hub_jump(jump, d["modal"], m.eta, m.deta, state.records.failed, h.r0, h.r_prev)
+        rotary = d["force"][8]
+        kernels_model.hub_jump(
+            jump, d["modal"], rotary, d["per_sample"], m.eta, m.deta, state.records.failed, h.r0, h.r_prev
+        )
 
     def _offsets(self, times: np.ndarray, t0: float) -> tuple[tuple, np.ndarray]:
         """The offsets of output instants in a step from t0, as a tuple (the weights' cache key) and
@@ -242,6 +258,15 @@ class CompiledStepper:
             probes.P,
             probes.vel,
         )
+
+
+def _rotary_group(model: BeamModel) -> tuple:
+    """The kernel's rotary group (on, R, band): the part R of M that does not soften (rho.rotary_load;
+    the co-rotational model's), or off with empty arrays of the same types."""
+    if model.rotary_mass is None:
+        return (False, np.zeros((1, 1, 1)), np.zeros((0, 2), np.int64))
+    R = contiguous(model.rotary_mass)
+    return (True, R, kernels_corotational.band(R))
 
 
 def _contiguous_state(state: StepperState) -> None:

@@ -29,6 +29,7 @@ FASTMATH = {"reassoc", "contract", "nsz"}
 #: The kernels' source files, fingerprinted together by `guard_cache`.
 KERNEL_SOURCES = (
     "solver/compiled/strain.py",
+    "solver/compiled/corotational.py",
     "solver/compiled/model.py",
     "solver/compiled/propagator.py",
     "solver/compiled/lu.py",

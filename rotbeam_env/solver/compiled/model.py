@@ -6,9 +6,15 @@ Each function mirrors a numpy reference named in its docstring (tests/solver/tes
 whole runs). Arguments come in groups (tuples of arrays, as `bridge` packs them):
 
     modal = (omega, c, fA, fT, Ghat, Phi)   the modal system: (B, n) x 4, (B, n, n), (B, nf, n)
-    force = (nonlinear, quartic, idx, C, consts, weights, nq_avg)   the non-linear internal force:
-            flags, the strain rows (P, m) and (S, P, 4, m), the section constants (S, 5), the point
-            weights (P,), and 0 or the points per element when the membrane strain is averaged
+    force = (nonlinear, quartic, idx, C, consts, weights, nq_avg, corot, rotary)   the non-linear
+            internal force: flags, the strain rows (P, m) and (S, P, 4, m), the section constants
+            (S, 5), the point weights (P,), 0 or the points per element when the membrane strain is
+            averaged, the co-rotational energy's group (`corotational`), which replaces the moderate
+            energies where its flag is on, and
+    rotary = (on, R, band)   the rotary-inertia part R (S, nf, nf) of M that does not soften
+            (fem.model.spin_mass: the co-rotational model's), its rows' non-zero columns (nf, 2):
+            the softening is psi'^2 (I - Ihat) eta, Ihat = Phi^T R Phi, applied as the load
+            psi'^2 R q beside f_nl (rho.rotary_load)
 
 and `sec`, the sample's section (its own, or 0 when all share one). Shapes: B samples, n modes,
 nf free dofs, P quadrature points, m dofs per point row, S sections.
@@ -20,6 +26,7 @@ import math
 
 import numpy as np
 
+from rotbeam_env.solver.compiled import corotational
 from rotbeam_env.solver.compiled.jit import jit as _jit
 from rotbeam_env.solver.compiled.strain import element_strains, green_strain, point_gradient, point_hessian
 
@@ -51,8 +58,16 @@ def rho_sample(bi, w, acc, eta, deta, modal, force, shift, sec, r, q, f, g):
         r[:] = 0.0
     for i in range(q.shape[0]):
         q[i] = _dot(Phi[bi, i], eta, n)
-    if force[0]:
-        _internal_force(q, force, sec, f, g)
+    rotary = force[8][0] and w != 0.0
+    if force[0] or rotary:
+        if not force[0]:
+            f[:] = 0.0
+        elif force[7][0]:
+            corotational.force(q, force[7], sec, f)
+        else:
+            _internal_force(q, force, sec, f, g)
+        if rotary:
+            _add_banded(force[8][1], force[8][2], sec, w * w, q, f)
         for j in range(f.shape[0]):  # r -= Phi^T f, row by row of Phi (no stored transpose: memory)
             fj = f[j]
             row = Phi[bi, j]
@@ -67,7 +82,7 @@ def _internal_force(q, force, sec, f, g):
     """f (nf,) = f_nl(q), point by point: the strains from the point's dofs, the energy gradient,
     and back onto the dofs (fem.model.internal_force). With the element-mean membrane strain
     (nq_avg > 0) the gradient gains EA (eps_bar - eps_p) d eps_p / d s (membrane.gradient)."""
-    _, quartic, idx, C, consts, weights, nq_avg = force
+    quartic, idx, C, consts, weights, nq_avg = force[1], force[2], force[3], force[4], force[5], force[6]
     EA, EI, EI4, GA, GI = consts[sec, 0], consts[sec, 1], consts[sec, 2], consts[sec, 3], consts[sec, 4]
     f[:] = 0.0
     m = idx.shape[1]
@@ -91,31 +106,57 @@ def _internal_force(q, force, sec, f, g):
                 f[ip[j]] += c0[j] * g0 + c1[j] * g1 + c2[j] * g2 + c3[j] * g3
 
 
+@_jit(inline=True)
+def _add_banded(A, bnd, sec, x, q, f):
+    """f (nf,) += x A[sec] q for a banded matrix A (S, nf, nf) whose row i lives in bnd[i, 0] <= j < bnd[i, 1]."""
+    for i in range(f.shape[0]):
+        row = A[sec, i]
+        y = 0.0
+        for j in range(bnd[i, 0], bnd[i, 1]):
+            y += row[j] * q[j]
+        f[i] += x * y
+
+
 # -- the jump of rho's hub terms at a law switch (Stepper.set_law(continuous)) -------------------
 @_jit()
-def jump_sample(bi, before, after, modal, eta, deta, r0, r_prev):
+def jump_sample(bi, before, after, modal, rotary, sec, eta, deta, r0, r_prev):
     """Sample bi's jump of rho's hub terms from (psi', psi'') = before to after (scalars), added
-    to r0 and r_prev (B, n) in place (rho.ModalRHS.hub_jump)."""
+    to r0 and r_prev (B, n) in place (rho.ModalRHS.hub_jump); with the rotary group on, the
+    softening's jump is (psi1'^2 - psi0'^2) (I - Ihat) eta."""
     (w0, a0), (w1, a1) = before, after
-    _, _, fA, fT, Ghat, _ = modal
+    _, _, fA, fT, Ghat, Phi = modal
     n = eta.shape[1]
     dw2, da, dw = w1**2 - w0**2, a1 - a0, w1 - w0
+    z = np.zeros(n)  # Ihat eta dw2 = Phi^T (dw2 R q)
+    if rotary[0] and dw2 != 0.0:
+        nf = Phi.shape[1]
+        q, Rq = np.empty(nf), np.zeros(nf)
+        for i in range(nf):
+            q[i] = _dot(Phi[bi, i], eta[bi], n)
+        _add_banded(rotary[1], rotary[2], sec, dw2, q, Rq)
+        for j in range(nf):
+            row = Phi[bi, j]
+            for i in range(n):
+                z[i] += row[i] * Rq[j]
     for i in range(n):
         y = dw2 * (fA[bi, i] + eta[bi, i]) - da * fT[bi, i]
         for j in range(n):
             y += Ghat[bi, i, j] * (0.5 * da * eta[bi, j] + dw * deta[bi, j])
+        y -= z[i]
         r0[bi, i] += y
         r_prev[bi, i] += y
 
 
 @_jit()
-def hub_jump(jump, modal, eta, deta, failed, r0, r_prev):
+def hub_jump(jump, modal, rotary, per_sample, eta, deta, failed, r0, r_prev):
     """Add the jump of rho's hub terms, jump = (w0, a0, w1, a1) (B,) each, to r0 and r_prev in place
-    (Stepper.set_law(continuous=True)); failed samples are left alone."""
+    (Stepper.set_law(continuous=True)); failed samples are left alone. per_sample: sample b has
+    section b (else all have section 0)."""
     w0, a0, w1, a1 = jump
     for bi in range(eta.shape[0]):
         if not failed[bi]:
-            jump_sample(bi, (w0[bi], a0[bi]), (w1[bi], a1[bi]), modal, eta, deta, r0, r_prev)
+            sec = bi if per_sample else 0
+            jump_sample(bi, (w0[bi], a0[bi]), (w1[bi], a1[bi]), modal, rotary, sec, eta, deta, r0, r_prev)
 
 
 # -- the modal energy norm (arrays.energy_norm) --------------------------------------------------
@@ -151,8 +192,20 @@ def jacobian(bi, w, acc, We, Wd, q, modal, force, shift, sec, J):
         D[i, i] += w * w
     for i in range(shift.shape[1]):
         D[i, i] += shift[bi, i]
-    if force[0]:
-        D -= _projected(_tangent_stiffness(q, force, sec, Phi.shape[1]), Phi, bi)
+    nf = Phi.shape[1]
+    if force[0] or force[8][0]:  # d f / dq of f = f_nl(q) + psi'^2 R q (rho_sample)
+        if not force[0]:
+            K = np.zeros((nf, nf))
+        elif force[7][0]:
+            K = corotational.tangent(q, force[7], sec, nf)
+        else:
+            K = _tangent_stiffness(q, force, sec, nf)
+        if force[8][0]:
+            R, bnd = force[8][1], force[8][2]
+            for i in range(nf):
+                for j in range(bnd[i, 0], bnd[i, 1]):
+                    K[i, j] += w * w * R[sec, i, j]
+        D -= _projected(K, Phi, bi)
     for i in range(n):
         for j in range(n):
             J[i, j] = -D[i, j] * We[j] - w * Ghat[bi, i, j] * Wd[j]
@@ -180,7 +233,7 @@ def _tangent_stiffness(q, force, sec, nf):
     views of the point's coefficients: 1.6x faster than 4D indexing, measured; fem.model.tangent).
     The averaged membrane adds its pointwise Hessian terms and, per element, (EA / L_e) G_e G_e^T
     (membrane.tangent)."""
-    _, quartic, idx, C, consts, weights, nq_avg = force
+    quartic, idx, C, consts, weights, nq_avg = force[1], force[2], force[3], force[4], force[5], force[6]
     EA, EI, EI4, GA, GI = consts[sec, 0], consts[sec, 1], consts[sec, 2], consts[sec, 3], consts[sec, 4]
     m = idx.shape[1]
     K = np.zeros((nf, nf))

@@ -20,7 +20,8 @@ Arguments come in groups (tuples, as `bridge` packs them; `model` and `dense` de
     history = (r0, r_prev, tau_prev, has_prev)   rho's history (state.RhoHistory), in place
     low     = (shift, g1)              the low modes' split (state.LowModes), (B, k), in place
     chord   = (newton, LU, piv, LU_ok) the chord Newton's state (state.ChordState), in place
-    records = (failed, diverged, t_fail, q_end, max_slope, max_rotation, q_norm2_integral)   in place
+    records = (failed, diverged, t_fail, q_end, max_slope, max_rotation, q_norm2_integral, max_strain,
+               max_local_rotation)   in place (the last two: the co-rotational model's, state.Stats)
     result  = (eta1, deta1, r1, k_low, kappa, tally)   outputs: the end state and rho, (B, n); the low
               modes' stiffness (B, k); the curvature of rho (B, n); tally (B, 4), zero on entry: rho
               evaluations, Jacobians, curvature term used, Newton needed (the caller's statistics)
@@ -37,7 +38,7 @@ import os
 
 import numpy as np
 
-from rotbeam_env.solver.compiled import sharing
+from rotbeam_env.solver.compiled import corotational, sharing
 from rotbeam_env.solver.compiled.dense import dense_sample
 from rotbeam_env.solver.compiled.jit import AVAILABLE, numba
 from rotbeam_env.solver.compiled.jit import jit as _jit
@@ -191,10 +192,11 @@ def _accept(bi, t0, tau, curved, state, history, records, result, wts, e1, d1):
 
 
 @_jit(inline=True)
-def _track(bi, t0, tau, too_far, Phi, idx, C, sec, records, eta1, q):
-    """Validity (largest slope and rotation) and the Eq. 37 integrand at the step end; a deflection
-    of ten lengths (too_far) is divergence (tracking.track). q (nf,): scratch."""
-    failed, diverged, t_fail, q_end, max_slope, max_rot, qn2 = records
+def _track(bi, t0, tau, too_far, Phi, idx, C, corot, sec, records, eta1, q):
+    """Validity (largest slope and rotation; for the co-rotational model also the largest element
+    strain and chord-relative rotation) and the Eq. 37 integrand at the step end; a deflection of
+    ten lengths (too_far) is divergence (tracking.track). q (nf,): scratch."""
+    failed, diverged, t_fail, q_end, max_slope, max_rot, qn2, max_strain, max_lrot = records
     n = eta1.shape[1]
     for i in range(q.shape[0]):
         y = 0.0
@@ -214,6 +216,10 @@ def _track(bi, t0, tau, too_far, Phi, idx, C, sec, records, eta1, q):
             sl = max(sl, abs(slope_p))
             ro = max(ro, abs(rot_p))
         max_slope[bi], max_rot[bi] = sl, ro
+        if corot[0]:
+            strain, rot = corotational.validity(q, corot)
+            max_strain[bi] = max(max_strain[bi], strain)
+            max_lrot[bi] = max(max_lrot[bi], rot)
         qn2[bi] += 0.5 * tau * (n2 + n2_prev)
         if big > too_far:
             failed[bi] = diverged[bi] = True
@@ -313,7 +319,7 @@ def _step(step, hub, modal, force, high, state, history, low, chord, records, re
     newton, LU, piv, LU_ok = chord
     failed, t_fail = records[0], records[2]
     eta1, deta1, r1_out, k_low, kappa, tally = result
-    idx, C = force[2], force[3]
+    idx, C, corot = force[2], force[3], force[7]
     n, nf, k = eta.shape[1], Phi.shape[1], shift.shape[1]
     # per-sample scratch, allocated once per call (every entry is written before it is read)
     wts = (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n))  # We, Wd, be, bd, kk
@@ -324,7 +330,8 @@ def _step(step, hub, modal, force, high, state, history, low, chord, records, re
     for bi in range(lo, hi):
         sec = bi if per_sample else 0
         if jump[0] and not failed[bi]:  # a pending jump of the hub terms first (set_law(continuous))
-            jump_sample(bi, (jump[1][bi], jump[2][bi]), (jump[3][bi], jump[4][bi]), modal, eta, deta, r0, r_prev)
+            before, after = (jump[1][bi], jump[2][bi]), (jump[3][bi], jump[4][bi])
+            jump_sample(bi, before, after, modal, force[8], sec, eta, deta, r0, r_prev)
         _relinearise(bi, hub, modal, state, history, low, k_low)
         curved = has_prev[bi] and abs(tau - tau_prev[bi]) <= 1e-12 * max(tau, 1e-300)
         tally[bi, 2] = curved
@@ -345,7 +352,7 @@ def _step(step, hub, modal, force, high, state, history, low, chord, records, re
                 t_fail[bi] = t0
         tally[bi, 0] = ne
         _accept(bi, t0, tau, curved, state, history, records, result, wts, work[4], work[5])
-        _track(bi, t0, tau, too_far, Phi, idx, C, sec, records, eta1, work[1])
+        _track(bi, t0, tau, too_far, Phi, idx, C, corot, sec, records, eta1, work[1])
         if dense[0]:  # (kappa is 0 where not curved: its weights add nothing there)
             dense_sample(bi, dense, True, (eta, deta, r0), (r1_out, kappa, k_low), c, scratch)
 
@@ -357,26 +364,17 @@ def _ranges(groups, chunks, B):
     """`_step` on `chunks` equal ranges of the B samples, one OpenMP thread each (numba's parallel
     loop, on a team of numba's thread count, which `sharing.run` sets to `chunks`; the main thread
     steps the first range). (The groups are unpacked first: numba's parallel loop takes a tuple
-    variable, not an element of an enclosing tuple.)"""
+    variable, not an element of an enclosing tuple, and no tuple nested in one: the force group's
+    co-rotational and rotary groups are unpacked too and the force group built again inside the loop.)"""
     step, hub, modal, force, high, state, history, low, chord, records, result, jump, dense = groups
+    nonlinear, quartic, idx, C, consts, weights, nq_avg, corot, rotary = force
+    on, edofs, kloc, Le, K0, bnd = corot
+    rot_on, R, rot_band = rotary
     for c in numba.prange(chunks):
-        step_serial(
-            step,
-            hub,
-            modal,
-            force,
-            high,
-            state,
-            history,
-            low,
-            chord,
-            records,
-            result,
-            jump,
-            dense,
-            B * c // chunks,
-            B * (c + 1) // chunks,
-        )
+        lo, hi = B * c // chunks, B * (c + 1) // chunks
+        corot_c, rotary_c = (on, edofs, kloc, Le, K0, bnd), (rot_on, R, rot_band)
+        force_c = (nonlinear, quartic, idx, C, consts, weights, nq_avg, corot_c, rotary_c)
+        step_serial(step, hub, modal, force_c, high, state, history, low, chord, records, result, jump, dense, lo, hi)
 
 
 if AVAILABLE:
