@@ -22,7 +22,7 @@ from rotbeam_env.evaluate import evaluate  # noqa: E402
 POLICIES = {
     "rotbeam_env/Eq38-v0": ["eq38"],  # lqr tracks the slew (cycloidal) reference
     "rotbeam_env/Slew-v0": ["eq39", "cycloidal", "bangbang", "zv", "zvd", "lqr"],
-    "rotbeam_env/SlewFlexible-v1": ["eq39", "cycloidal", "bangbang", "zv", "zvd", "zvdd", "ei", "lqr", "mpc"],
+    "rotbeam_env/SlewFlexible-v2": ["eq39", "cycloidal", "bangbang", "zv", "zvd", "zvdd", "ei", "lqr", "mpc"],
 }
 
 

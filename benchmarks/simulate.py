@@ -8,6 +8,9 @@
 4. this integrator, one sample, on the numpy path (ROTBEAM_KERNEL=numpy): what the compiled
    step (rotbeam_env.solver.compiled.step) buys.
 Accuracy: max |tip_v - ref| / max |ref| against a tight Radau run (rtol 1e-8).
+Then Kane, Ryan & Banerjee's spin-up (configs/kane.yaml: the co-rotational energy, 20 elements, the hub
+spun up to 6 rad/s in 15 s, 20 s simulated) with this integrator at its defaults against Radau at rtol
+1e-4 and 1e-8 on the same equations: wall times, their ratio, and the peak tip lag's error.
 Prints wall times (medians of repeats), real-time factors and ratios. Run:
     python benchmarks/simulate.py [--repeats 3] [--skip-tight]
 """
@@ -18,6 +21,7 @@ import argparse
 import os
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -28,6 +32,7 @@ from rotbeam_env.simulate import model_from_config, simulate, springs
 from rotbeam_env.solver.compiled import sharing
 
 T_END, DT_OUT, N_BATCH, DELTA = 6.0, 1e-3, 400, 0.05
+KANE = Path(__file__).resolve().parents[1] / "configs" / "kane.yaml"
 
 
 def median_wall(fn, repeats):
@@ -120,6 +125,34 @@ def main():
         print(f"  tight Radau rtol 1e-8  : {wT:8.3f} s wall")
         print(
             f"  accuracy max|tip_v - ref|/max|ref|: integrator {err:.2e} (target <= 5e-3), Radau rtol 1e-4 {err4:.2e}"
+        )
+    kane(args.repeats, args.skip_tight)
+
+
+def kane(repeats: int, skip_tight: bool) -> None:
+    """Kane's spin-up: the integrator at its defaults against Radau (rtol 1e-4, and 1e-8 as the reference)."""
+    cfg = load_config(KANE)
+    law = make_law("spinup", omega_s=6.0, t_s=15.0)
+    t_end, dt_out = 20.0, 0.01
+    t_out = dt_out * np.arange(int(round(t_end / dt_out)) + 1)
+    simulate(cfg, law, 0.1, dt_out, progress=False)  # (the kernels' one-time load)
+    w, sim = median_wall(lambda: simulate(cfg, law, t_end, dt_out, progress=False), repeats)
+    wR, ref4 = median_wall(lambda: radau(cfg, law, t_end, t_out, rtol=1e-4, atol_q=1e-9, atol_v=1e-7), 1)
+    lag = float(np.min(sim.tip_v[:, 0]))
+    print(
+        f"Kane spin-up: {cfg.model.strain}, {cfg.beam.elements} elements, {t_end:g} s simulated, output every "
+        f"{dt_out * 1e3:g} ms"
+    )
+    print(f"  integrator             : {w:8.3f} s wall (median of {repeats})  peak tip lag {lag:.5f} m")
+    print(f"  Radau rtol 1e-4        : {wR:8.3f} s wall  speed ratio Radau / integrator {wR / w:.1f}")
+    if not skip_tight:
+        wT, ref = median_wall(lambda: radau(cfg, law, t_end, t_out, rtol=1e-8, atol_q=1e-11, atol_v=1e-9), 1)
+        peak = float(np.min(ref["tip_v"]))
+        rel = lambda x: np.max(np.abs(x - ref["tip_v"])) / abs(peak)  # noqa: E731
+        print(f"  tight Radau rtol 1e-8  : {wT:8.3f} s wall  peak tip lag {peak:.5f} m")
+        print(
+            f"  accuracy max|tip_v - ref|/|peak|: integrator {rel(sim.tip_v[:, 0]):.2e}, Radau rtol 1e-4 "
+            f"{rel(ref4['tip_v']):.2e}; peak lag error {(lag - peak) / abs(peak):+.2e}"
         )
 
 

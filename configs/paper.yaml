@@ -20,8 +20,9 @@ damping:
   zeta: [0.01, 0.01]   # Rayleigh modal damping ratios of the first two non-rotating modes [-], each in [0, 1)
 model:
   nonlinear: true      # geometrically non-linear strain energy
-  strain: full         # full (cubic + quartic terms) or cubic (the paper's U_DR)
-  membrane: point      # point (the paper's) or average: the element-mean membrane strain, against membrane locking (needs full)
+  strain: corotational # corotational (geometrically exact in the plane: docs/large_motion.md); full (cubic +
+                       # quartic terms) or cubic (the paper's U_DR): the paper's moderate-rotation energies
+  membrane: point      # point (the paper's) or average: the element-mean membrane strain, against membrane locking (needs full; corotational has no locking)
 integrator:
   dt: auto             # time step [s]: auto or a number > 0
   rtol: 1.0e-6         # tolerance of the end-of-step solve [-], in (0, 1)

@@ -81,7 +81,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     ev.add_argument(
         "--list-policies", action="store_true", help="list the registered policies, one a line, name first, and exit"
     )
-    ev.add_argument("--env", metavar="ID", help="registered environment id, e.g. rotbeam_env/SlewFlexible-v1")
+    ev.add_argument("--env", metavar="ID", help="registered environment id, e.g. rotbeam_env/SlewFlexible-v2")
     ev.add_argument(
         "--policy",
         metavar="NAME_OR_PATH",

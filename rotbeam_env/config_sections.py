@@ -155,7 +155,7 @@ class ModelConfig:
     nonlinear: bool = True  # False: linear elastic forces only
     # full: cubic + quartic terms; cubic: the paper's U_DR; corotational: geometrically exact in the
     # plane, for large motion (docs/large_motion.md)
-    strain: Literal["full", "cubic", "corotational"] = "full"
+    strain: Literal["full", "cubic", "corotational"] = "corotational"
     # point: the membrane strain at every quadrature point (the paper's); average: its element
     # mean, a cure of membrane locking on coarse meshes of slender beams (needs strain: full)
     membrane: Literal["point", "average"] = "point"

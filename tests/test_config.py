@@ -46,7 +46,7 @@ def test_defaults_are_the_papers_beam():
     assert (s.material, s.shear_coefficient) == ("AS4/3501", "energy")
     assert (c.hub.k_v, c.hub.k_theta) == ("auto", "auto")
     assert c.damping.zeta == (0.01, 0.01)
-    assert (c.model.nonlinear, c.model.strain) == (True, "full")
+    assert (c.model.nonlinear, c.model.strain) == (True, "corotational")
     assert (c.integrator.dt, c.integrator.rtol, c.integrator.max_iter) == ("auto", 1e-6, 8)
     assert c.beam.element_length == pytest.approx(0.05)
     assert s.ply_thickness == pytest.approx(0.5e-3)

@@ -1,7 +1,9 @@
-# rotbeam_env/Eq38-v0: the Eq. 38 manoeuvre on the paper's beam (A random; ends at 4 s; target 4 A).
+# rotbeam_env/Eq38-v1: the Eq. 38 manoeuvre on the paper's beam (A random; ends at 4 s; target 4 A).
 # Means and dispersions of Fig. 4 (delta 0.05 on k_v, k_theta, alpha, A). Units SI.
-name: Eq38-v0
-plant: {file: ../paper.yaml}
+# v1: the co-rotational (geometrically exact) beam, valid by element strain and chord-relative rotation
+# instead of tip deflection; a diverged episode is charged its bound (reward.termination). v0: eq38_v0.yaml.
+name: Eq38-v1
+plant: {file: ../paper.yaml}        # model.strain: corotational
 task: {kind: eq38, A: 5.0}                 # acceleration amplitude [rad/s^2]
 randomize:
   hub.k_v: {law: gamma, delta: 0.05}
@@ -13,6 +15,6 @@ control:
   max_accel: 10.0     # [rad/s^2]: A reaches 5.43
 settle: 1.0           # [s]
 observation: measured
-reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0, final: 0.0, termination: none}
+reward: {vibration: 1.0, position: 1.0, rate: 1.0, effort: 0.01, divergence: 100.0, final: 0.0}
 disturbance: {noise: {}, impulse_probability: 0.0, impulse: 0.0}
-limits: {valid_deflection: 0.01, max_deflection: 0.1, observation_bound: 100.0}
+limits: {max_deflection: 0.1, observation_bound: 100.0, valid_strain: 0.01, valid_rotation: 0.3}

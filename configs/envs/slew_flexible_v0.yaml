@@ -1,6 +1,6 @@
 # rotbeam_env/SlewFlexible-v0: the first plant of the slender composite arm, kept so that runs and
 # policies made on it (agents/trained_policies/slew_flexible_ppo) are evaluated on what they were
-# trained on. Its successor is rotbeam_env/SlewFlexible-v1 (slew_flexible.yaml), the converged plant:
+# trained on. Its successor is rotbeam_env/SlewFlexible-v1 (slew_flexible_v1.yaml), the converged plant:
 # here 8 elements with the paper's pointwise membrane strain, whose membrane locking leaves the
 # non-linear peaks about 7 % low (benchmarks/mesh.py), and the end-of-step solve to rtol 1e-6
 # (paper.yaml's default). Everything else is v1's (the version history of rotbeam_env.envs.env.RotbeamEnv).
@@ -12,6 +12,7 @@ plant:
   set:
     - beam.length=3.5
     - beam.hub_radius=0.35
+    - model.strain=full   # the moderate-rotation energy
     - beam.elements=8   # linear modes converged; non-linear peaks ~7 % low (membrane locking): benchmarks/mesh.py
     - section.width=0.01
     - section.height=0.03

@@ -120,7 +120,7 @@ class RotbeamEnv(gym.Env):
 
     ## Arguments
 
-    `gym.make("rotbeam_env/SlewFlexible-v1", config=None, render_mode=None)`: `config` is an
+    `gym.make("rotbeam_env/SlewFlexible-v2", config=None, render_mode=None)`: `config` is an
     EnvConfig, a YAML path or name under configs/envs/, or a dict of overrides of the registered
     config `preset` (configs/envs/PRESET.yaml; e.g. `{"disturbance": {"impulse_probability": 0}}`).
 
@@ -138,14 +138,20 @@ class RotbeamEnv(gym.Env):
     * SlewFlexible-v1: the same arm, task, randomisation, reward and disturbances on the converged
       plant: 6 elements with the element-mean membrane strain, within 0.2 % of 32 elements, and the
       end-of-step solve to rtol 1e-4, whose error (5.5e-5 of the peak) is 0.3 % of the 20 ms step's
-      own truncation error (docs/environments.md; configs/envs/slew_flexible.yaml).
+      own truncation error (docs/environments.md; configs/envs/slew_flexible_v1.yaml).
+    * Eq38-v1, Slew-v1, SlewFlexible-v2: the same tasks on the co-rotational (geometrically exact) beam,
+      `info["valid"]` from element strain and chord-relative rotation instead of tip deflection, and a
+      diverged episode charged its bound (`reward.termination: bound`; SlewFlexible-v1 had it already).
+      SlewFlexible-v2 drops the averaged membrane: the co-rotational energy has no membrane locking, and
+      6 elements are within 1.1e-3 of the peak of 24 (configs/envs/eq38.yaml, slew.yaml, slew_flexible.yaml).
+      The v0 and v1 presets pin `model.strain: full`, so they run as before.
     * SlewPayload-v0: initial version (below; configs/envs/slew_payload.yaml).
 
     ## SlewPayload-v0
 
     **Description.** Large, fast slews of the SlewFlexible arm (3.5 m, 0.389 kg) carrying a tip payload
     that is drawn at every reset and not observed, on the geometrically exact co-rotational beam
-    (`model.strain: corotational`; it runs on the numpy integrator). Targets psi0 ~ U[0.5, 2] rad in
+    (`model.strain: corotational`). Targets psi0 ~ U[0.5, 2] rad in
     T0 = T0_ratio 2 sqrt(psi0 / a_max), T0_ratio ~ U[1.2, 1.8] (`task.T0_ratio`): 1.2 to 1.8 times
     the bang-bang minimum time, so the acceleration limit binds. Payload m_p ~ U[0, 0.4] kg, a body of
     fixed size: J_p = m_p k^2, k = `payload_gyration` = 35 mm. Over that range the first frequency

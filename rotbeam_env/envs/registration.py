@@ -6,10 +6,13 @@ from __future__ import annotations
 #: version of its id (the version history of rotbeam_env.envs.env.RotbeamEnv); the old versions
 #: stay registered, so that what was measured or trained on them can be run again.
 ENVS = {
-    "rotbeam_env/Eq38-v0": "eq38",
-    "rotbeam_env/Slew-v0": "slew",
+    "rotbeam_env/Eq38-v0": "eq38_v0",
+    "rotbeam_env/Eq38-v1": "eq38",
+    "rotbeam_env/Slew-v0": "slew_v0",
+    "rotbeam_env/Slew-v1": "slew",
     "rotbeam_env/SlewFlexible-v0": "slew_flexible_v0",
-    "rotbeam_env/SlewFlexible-v1": "slew_flexible",
+    "rotbeam_env/SlewFlexible-v1": "slew_flexible_v1",
+    "rotbeam_env/SlewFlexible-v2": "slew_flexible",
     "rotbeam_env/SlewPayload-v0": "slew_payload",
 }
 

@@ -116,7 +116,7 @@ def build_model(
     n_elem: int,
     rigid_hub: bool = False,
     nonlinear: bool = True,
-    strain: str = "full",
+    strain: str = "corotational",
     membrane: str = "point",
     payload_mass=0.0,
     payload_inertia=0.0,

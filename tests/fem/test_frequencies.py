@@ -158,8 +158,9 @@ def test_paper_beam_reproduces_reference_table(n_elem, table):
 # ============================================================== geometric stiffening (§6.4-§6.6)
 def test_paper_beam_rotating_first_frequency():
     """Omega = 100 rad/s: the linear model only sees the in-plane softening -Omega^2 M, so every
-    eigenvalue drops by exactly Omega^2; the non-linear model's centrifugal stiffening wins."""
-    cfg = load_config()
+    eigenvalue drops by exactly Omega^2; the non-linear model's centrifugal stiffening wins. (The paper's
+    moderate-rotation energy: the co-rotational one does not soften its sections' rotary inertia.)"""
+    cfg = load_config(overrides=["model.strain=full"])
     W = 100.0
     out = {}
     for nl in (True, False):

@@ -15,24 +15,28 @@ import scipy.linalg
 
 from rotbeam_env.config import load_config
 from rotbeam_env.fem.modal import rotating_frequencies, steady_state
-from rotbeam_env.fem.model import stiffness, tangent
+from rotbeam_env.fem.model import spin_mass, stiffness, tangent
 from rotbeam_env.simulate import model_from_config, springs
 
 
 @pytest.fixture(scope="module")
 def beam():
-    """The paper's beam (first frequency 59 Hz = 371 rad/s) on 4 elements: 14 free dofs."""
-    cfg = load_config(None, ["beam.elements=4"])
+    """The paper's beam (first frequency 59 Hz = 371 rad/s) on 4 elements: 14 free dofs, with the paper's
+    energy (the eigensolver does not depend on it; the rounding budget of the backward-error check below was
+    set on this tangent)."""
+    cfg = load_config(None, ["beam.elements=4", "model.strain=full"])
     model = model_from_config(cfg)
     k_v, k_theta = springs(cfg, model)
     return model, k_v, k_theta, cfg.beam.clamp_angle
 
 
 def matrices(beam, omega_hub: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(M, G_eff, K_T) (n, n) of the linearised motion about the steady state at omega_hub [rad/s]."""
+    """(M, G_eff, K_T) (n, n) of the linearised motion about the steady state at omega_hub [rad/s]; the
+    softening -omega_hub^2 M_c with the spin-softening mass (M less the rotary inertia of the co-rotational
+    energy's sections, which turn at exactly psi' + theta')."""
     model, k_v, k_theta, alpha = beam
     q = steady_state(model, omega_hub, k_v, k_theta, alpha)
-    K_T = stiffness(model, k_v, k_theta) - omega_hub**2 * model.M + tangent(model, q)
+    K_T = stiffness(model, k_v, k_theta) - omega_hub**2 * spin_mass(model) + tangent(model, q)
     return model.M[0], -omega_hub * model.G[0], K_T[0]
 
 

@@ -14,7 +14,8 @@ from rotbeam_env.config import ConfigError, load_config
 from rotbeam_env.fem.model import build_model, internal_force, nonlinear_energy, stiffness, tangent
 from rotbeam_env.laws import make_law
 
-#: The slender arm of SlewFlexible-v0 as a plant config (paper.yaml with its overrides)
+#: The slender arm of SlewFlexible-v0 as a plant config (paper.yaml with its overrides; the membrane averaging
+#: belongs to the moderate-rotation energy, `full`, which the tests below select)
 ARM = [
     "beam.length=3.5",
     "beam.hub_radius=0.35",
@@ -30,7 +31,9 @@ ARM = [
 def test_averaged_force_is_energy_gradient_and_tangent_is_its_jacobian(sec):
     """The averaged energy's gradient and the rank-one element terms of its tangent, by central
     differences (the same check as the pointwise energy's in test_model)."""
-    model = build_model(sections=sec, length=1.0, hub_radius=0.2, n_elem=5, rigid_hub=False, membrane="average")
+    model = build_model(
+        sections=sec, length=1.0, hub_radius=0.2, n_elem=5, rigid_hub=False, strain="full", membrane="average"
+    )
     q = random_state(model, np.random.default_rng(3))
     h = 1e-4 * dof_scales(model)
     E = np.diag(h)
@@ -46,7 +49,7 @@ def test_averaged_force_is_energy_gradient_and_tangent_is_its_jacobian(sec):
 def test_averaging_only_lowers_the_energy_and_leaves_the_linear_model():
     """dU = (EA/2) sum_p w_p (eps_bar^2 - eps_p^2) <= 0 (the mean of squares exceeds the square of
     the mean), and the quadratic part (K, hence the modes) is the pointwise model's."""
-    kw = dict(sections=PAPER, length=1.0, hub_radius=0.2, n_elem=4)
+    kw = dict(sections=PAPER, length=1.0, hub_radius=0.2, n_elem=4, strain="full")
     point, avg = build_model(**kw), build_model(membrane="average", **kw)
     np.testing.assert_array_equal(stiffness(avg, 1e6, 1e6), stiffness(point, 1e6, 1e6))
     q = np.stack([random_state(point, np.random.default_rng(s)) for s in range(5)])
@@ -67,7 +70,7 @@ def test_averaging_removes_the_membrane_locking_of_a_coarse_mesh():
     law = make_law("eq39", psi0=0.3, T0=1.5)
 
     def tip(ne, membrane):
-        cfg = load_config(None, ARM + [f"beam.elements={ne}", f"model.membrane={membrane}"])
+        cfg = load_config(None, ARM + [f"beam.elements={ne}", "model.strain=full", f"model.membrane={membrane}"])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # (validity warnings at the peak)
             return np.asarray(simulate.simulate(cfg, law, 2.0, 0.01).tip_v).ravel()

@@ -104,9 +104,11 @@ def test_internal_force_is_energy_gradient_and_tangent_is_its_jacobian(sec, stra
 def test_projected_tangent_equals_the_projection_of_the_tangent(membrane):
     """tangent(model, q, basis) = basis^T K_nl(q) basis, per sample, with a basis of its own per
     sample (the strain map projected first: an independent path to the same bilinear form)."""
-    cfg = load_config(None, ["beam.elements=5", f"model.membrane={membrane}"])
+    cfg = load_config(None, ["beam.elements=5", "model.strain=full", f"model.membrane={membrane}"])
     sections = section_properties(cfg, {"section.material.E1": np.array([1.0e11, 1.3e11, 1.6e11])})  # S = 3
-    model = build_model(sections=sections, length=1.0, hub_radius=0.2, n_elem=5, rigid_hub=False, membrane=membrane)
+    model = build_model(
+        sections=sections, length=1.0, hub_radius=0.2, n_elem=5, rigid_hub=False, strain="full", membrane=membrane
+    )
     assert model.S == 3
     rng = np.random.default_rng(11)
     q = np.stack([random_state(model, rng) for _ in range(3)])

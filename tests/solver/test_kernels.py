@@ -172,6 +172,7 @@ VARIANTS = {
             "section.height=0.03",
             "section.wall=0.001",
             "section.layup=[0, 0]",
+            "model.strain=full",
             "model.membrane=average",
             "integrator.dt=0.02",
         ],

@@ -90,7 +90,7 @@ def test_force_tangent_and_validity_equal_fem_corotational(name):
 def test_moderate_models_carry_an_empty_group():
     """The moderate energies keep their own kernels: the group's flag is off, with arrays of the same
     types (one compilation of the step for every model)."""
-    paper = simulate.model_from_config(load_config(overrides=["beam.elements=4"]))
+    paper = simulate.model_from_config(load_config(overrides=["beam.elements=4", "model.strain=full"]))
     off, on = kernels.group(paper), kernels.group(_models()["timoshenko_per_sample"])
     assert not off[0] and on[0]
     assert [np.asarray(a).dtype for a in off[1:]] == [np.asarray(a).dtype for a in on[1:]]

@@ -12,16 +12,16 @@ from rotbeam_env.solver.compiled.jit import AVAILABLE
 
 
 def aggressive_episodes(monkeypatch, kernel: str, dt: float | None = None, rtol: float | None = None):
-    """Four SlewFlexible-v0 episodes under a stiff PD law, which drives the tip to about 3 % of L
+    """Four SlewFlexible-v1 episodes (the moderate-rotation energy) under a stiff PD law, which drives the tip to about 3 % of L
     (outside the model's range): on the 20 ms step Newton fails there on episode 0 unless retried.
     Returns the tip histories (steps, 4), the failure flags and the retried sample-steps."""
     monkeypatch.setenv("ROTBEAM_KERNEL", kernel)
     over = {"settle": 0.5}
     extra = ([f"integrator.dt={dt}"] if dt is not None else []) + ([f"integrator.rtol={rtol}"] if rtol else [])
     if extra:  # (a plant override goes through the preset's `set` list)
-        sets = yaml.safe_load((ENV_CONFIG_DIR / "slew_flexible.yaml").read_text())["plant"]["set"]
+        sets = yaml.safe_load((ENV_CONFIG_DIR / "slew_flexible_v1.yaml").read_text())["plant"]["set"]
         over["plant"] = {"set": sets + extra}
-    envs = RotbeamVectorEnv(4, config=load_env_config("slew_flexible", over))
+    envs = RotbeamVectorEnv(4, config=load_env_config("slew_flexible_v1", over))
     obs, _ = envs.reset(seed=[11, 12, 13, 14])
     tips, failed = [], np.zeros(4, bool)
     for _ in range(60):

@@ -233,8 +233,10 @@ def test_corrupted_chunk_raises_naming_file(config, prob, tmp_path, damage):
 # -- failures and bad input --------------------------------------------------------------------------
 
 
-def test_failed_samples_counted(config):
-    """A on [1.3e4, 1.9e5] rad/s^2 straddles where the 6-element paper beam's integration fails (~1.5e5)."""
+def test_failed_samples_counted():
+    """A on [1.3e4, 1.9e5] rad/s^2 straddles where the 6-element paper beam's integration fails (~1.5e5,
+    with the moderate-rotation energy; the co-rotational one fails over the whole range)."""
+    config = load_config(overrides=["beam.elements=6", "model.strain=full"])
     prob = ProbabilityModel.from_spec({"V4": {"mean": 1.0e5, "delta": 0.5}})
     r = run(config, prob)
     assert 0 < r.n_failed < N - 1 and r.n_failed == int(r.failed.sum())
