@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from rotbeam_env import config_sections
 from rotbeam_env.config_checks import ConfigError, choice, fail
 from rotbeam_env.config_sections import (
     SECTION_TYPES,
@@ -30,21 +31,7 @@ from rotbeam_env.config_sections import (
     SectionConfig,
 )
 
-__all__ = [
-    "ConfigError",
-    "Config",
-    "BeamConfig",
-    "BoxSection",
-    "DirectSection",
-    "SectionConfig",
-    "SECTION_TYPES",
-    "HubConfig",
-    "DampingConfig",
-    "ModelConfig",
-    "IntegratorConfig",
-    "PayloadConfig",
-    "section_properties",
-]
+__all__ = ["ConfigError", "Config", *config_sections.__all__, "section_properties"]
 
 _IO_NAMES = ("apply_overrides", "load_config")  # defined in rotbeam_env.config_io, which builds a Config
 
