@@ -12,7 +12,7 @@ Then Kane, Ryan & Banerjee's spin-up (configs/kane.yaml: the co-rotational energ
 spun up to 6 rad/s in 15 s, 20 s simulated) with this integrator at its defaults against Radau at rtol
 1e-4 and 1e-8 on the same equations: wall times, their ratio, and the peak tip lag's error.
 Prints wall times (medians of repeats), real-time factors and ratios. Run:
-    python benchmarks/simulate.py [--repeats 3] [--skip-tight]
+    python benchmarks/simulate.py [--repeats 3] [--skip-tight] [--strain full] [--skip-kane]
 """
 
 from __future__ import annotations
@@ -48,8 +48,16 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip-tight", action="store_true", help="skip the rtol 1e-8 reference (about a minute)")
+    ap.add_argument(
+        "--strain",
+        choices=("corotational", "full", "cubic"),
+        default=None,
+        help="strain energy (default: the config's)",
+    )
+    ap.add_argument("--skip-kane", action="store_true", help="skip Kane's spin-up")
     args = ap.parse_args()
-    cfg = load_config(None, ["damping.zeta=[0.01, 0.01]", "beam.elements=20"])
+    over = [] if args.strain is None else [f"model.strain={args.strain}"]
+    cfg = load_config(None, ["damping.zeta=[0.01, 0.01]", "beam.elements=20", *over])
     model = model_from_config(cfg)
     kv, kt = springs(cfg, model)
     t_out = DT_OUT * np.arange(int(round(T_END / DT_OUT)) + 1)
@@ -93,7 +101,8 @@ def main():
     wR, ref4 = median_wall(lambda: radau(cfg, law1, T_END, t_out, rtol=1e-4, atol_q=1e-10, atol_v=1e-7), 1)
     peak = lambda x: np.abs(x).max()  # noqa: E731
     print(
-        f"Eq. 38 case: {model.n_elem} elements, {T_END:g} s simulated, zeta {cfg.damping.zeta}, output every {DT_OUT * 1e3:g} ms"
+        f"Eq. 38 case: {cfg.model.strain}, {model.n_elem} elements, {T_END:g} s simulated, zeta {cfg.damping.zeta}, "
+        f"output every {DT_OUT * 1e3:g} ms"
     )
     print(
         f"  integrator, 1 sample   : {w1:8.3f} s wall (median of {args.repeats})  real-time factor {T_END / w1:8.1f}  step {sim1.dt * 1e3:g} ms"
@@ -126,7 +135,8 @@ def main():
         print(
             f"  accuracy max|tip_v - ref|/max|ref|: integrator {err:.2e} (target <= 5e-3), Radau rtol 1e-4 {err4:.2e}"
         )
-    kane(args.repeats, args.skip_tight)
+    if not args.skip_kane:
+        kane(args.repeats, args.skip_tight)
 
 
 def kane(repeats: int, skip_tight: bool) -> None:
