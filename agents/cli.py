@@ -16,14 +16,19 @@ def add_train_command(subparsers) -> None:
     """Add `train` to the rotbeam subparsers (the rotbeam_env.commands entry point)."""
     tr = subparsers.add_parser(
         "train",
-        help="train a Stable-Baselines3 agent (PPO or SAC) on an environment (needs the rl extra)",
+        help="train a Stable-Baselines3 agent (PPO, SAC or RecurrentPPO) on an environment (needs the rl extra)",
         description="Train a Stable-Baselines3 agent on the natively vectorised env. Hyperparameters come from "
         "configs/agents/ALGO.yml (rl-zoo3 layout, one mapping per env id) or --config. Writes into OUT: model.zip "
         "(the best model on held-out seeds), vecnormalize.pkl, run.yaml (algo, env id, env config, "
         "hyperparameters, seed), train.json, checkpoints/, tb/ (tensorboard), eval/. An interrupted run resumes "
         "from its last checkpoint in OUT unless --restart. Needs the rl extra: pip install 'rotbeam-env[rl]'.",
     )
-    tr.add_argument("--algo", required=True, choices=["ppo", "sac"], help="the algorithm: ppo or sac")
+    tr.add_argument(
+        "--algo",
+        required=True,
+        choices=["ppo", "sac", "recurrentppo"],
+        help="the algorithm: ppo, sac or recurrentppo (an LSTM policy, sb3-contrib)",
+    )
     tr.add_argument("--env", required=True, metavar="ID", help="registered env id, e.g. rotbeam_env/SlewFlexible-v1")
     tr.add_argument(
         "--config",
@@ -56,6 +61,9 @@ def add_train_command(subparsers) -> None:
     tr.add_argument(
         "--eval-episodes", type=int, default=32, metavar="N", help="held-out episodes per evaluation (default 32)"
     )
+    tr.add_argument(
+        "--threads", type=int, default=None, metavar="N", help="torch threads (default: torch's; 1 on a shared machine)"
+    )
     tr.add_argument("--restart", action="store_true", help="ignore the checkpoints in OUT and start again")
     tr.add_argument(
         "--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar (default: on a terminal)"
@@ -81,6 +89,7 @@ def cmd_train(args) -> int:
             resume=not args.restart,
             n_envs=args.n_envs,
             eval_episodes=args.eval_episodes,
+            threads=args.threads,
         )
     except ImportError as err:  # the RL stack is the optional rl extra
         raise TrainingError(

@@ -1,4 +1,4 @@
-"""Training of Stable-Baselines3 agents (PPO, SAC) on the natively vectorised environments.
+"""Training of Stable-Baselines3 agents (PPO, SAC, sb3-contrib's RecurrentPPO) on the natively vectorised environments.
 
 Hyperparameters come from configs/agents/ALGO.yml in the rl-zoo3 layout (one mapping per env
 id), so that `python -m rl_zoo3.train --algo ppo --env ID --gym-packages rotbeam_env --conf-file
@@ -6,7 +6,9 @@ configs/agents/ppo.yml` runs the same settings through rl-zoo3. Here the env is 
 vector env through the SB3 adapter (one batched integrator call per step), observations are
 normalised by VecNormalize (statistics saved with the model and frozen at evaluation), an
 EvalCallback scores held-out seeds, tensorboard logs and checkpoints go to the run folder, and
-a run resumes from its last checkpoint.
+a run resumes from its last checkpoint. Memory: `recurrentppo` (an LSTM policy, sb3-contrib) or
+the rl-zoo3 key `frame_stack: K` (VecFrameStack over the normalised observations: the network
+sees the last K of them, oldest first, a reset's history filled with zeros).
 
 Run folder layout (OUT): model.zip (best on the held-out seeds), vecnormalize.pkl, run.yaml (the
 exact algo, env id, env config, hyperparameters, seed, residual base), checkpoints/, tb/, eval/.
@@ -28,7 +30,7 @@ from rotbeam_env.envs.config import load_env_config
 from rotbeam_env.envs.registration import ENVS
 from rotbeam_env.resources import config_path
 
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "sac", "recurrentppo")
 CONFIG_DIR = config_path("agents")
 #: Keys of the rl-zoo3 layout that are not algorithm constructor arguments.
 ZOO_KEYS = (
@@ -43,7 +45,7 @@ ZOO_KEYS = (
     "callback",
     "vec_env_wrapper",
 )
-OWN_KEYS = ()
+OWN_KEYS = ("settle_vibration",)  # keys of this project's files (below)
 RESIDUAL_WRAPPER = "agents.residual.ResidualAction"
 EVAL_SEED = 1_000_000  # held-out seeds start here (training seeds are small integers)
 
@@ -53,9 +55,21 @@ class TrainingError(ValueError):
 
 
 def _algo_class(algo: str):
+    if algo == "recurrentppo":  # sb3-contrib is imported only when asked for (rl extra)
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
     from stable_baselines3 import PPO, SAC
 
     return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def frame_stack_of(hp: dict) -> int:
+    """The rl-zoo3 key frame_stack: the number of stacked observations (1: none)."""
+    k = hp.get("frame_stack") or 1
+    if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= 64:
+        raise TrainingError(f"frame_stack = {k!r} is not admissible: must be an integer in [1, 64]")
+    return k
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
@@ -116,9 +130,12 @@ def residual_spec(hp: dict) -> dict | None:
     return None
 
 
-def make_env(env_id: str, hp: dict, n_envs: int, seed: int):
-    """Adapter (native vector env) -> residual wrapper (if any) -> VecMonitor."""
-    from stable_baselines3.common.vec_env import VecMonitor
+def make_env(env_id: str, hp: dict, n_envs: int, seed: int, same_episodes: bool = False):
+    """Adapter (native vector env) -> residual wrapper (if any) -> VecMonitor.
+
+    same_episodes: every reset() starts the episodes of seeds seed .. seed + n_envs - 1 again (the
+    evaluation env: successive evaluations score the same held-out episodes, so that they compare)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
     from .residual import residual_vec_env
     from .sb3 import make_sb3_env
@@ -128,7 +145,53 @@ def make_env(env_id: str, hp: dict, n_envs: int, seed: int):
     res = residual_spec(hp)
     if res:
         venv = residual_vec_env(venv, res.get("base", "zv"), float(res.get("scale", 0.2)), cfg)
+    w = float(hp.get("settle_vibration") or 0.0)
+    if w:
+        venv = settle_vibration_vec_env(venv, w, cfg)
+    if same_episodes:
+
+        class SameEpisodes(VecEnvWrapper):
+            def reset(self):
+                self.venv.seed(seed)
+                return self.venv.reset()
+
+            def step_wait(self):
+                return self.venv.step_wait()
+
+        venv = SameEpisodes(venv)
     return VecMonitor(venv), cfg
+
+
+def settle_vibration_vec_env(venv, weight: float, config):
+    """Adds to the training reward the tip vibration after the manoeuvre, weighted (hyperparameter key
+    settle_vibration; the metrics and the env's own reward are unchanged):
+
+        r += -weight (dt / T_s) (v(L) / v_s)^2   for t > T0,
+
+    with the env's scales (v_s = 1 % of L, T_s the nominal manoeuvre time, rotbeam_env.envs.rewards). The
+    env's vibration term weighs the whole episode alike, so the deflection during the slew (some 0.1 m at
+    the tip) outweighs the residual vibration after it (some 5 mm) by about 100 to 1 in an episode's return
+    (SlewPayload-v0, the lqr baseline: 0.11 per unit weight against 11.9 in all).
+    The term reads the step's info (t, T0, tip_v): privileged, for the reward only; the policy never sees it."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    if not np.isfinite(weight) or weight < 0:
+        raise TrainingError(f"settle_vibration = {weight!r} is not admissible: must be a number >= 0")
+    from rotbeam_env.envs.core import Core
+
+    core = Core(config, 1)
+    scale = weight * config.control.dt / core.T_s
+
+    class SettleVibration(VecEnvWrapper):
+        def reset(self):
+            return self.venv.reset()
+
+        def step_wait(self):
+            obs, r, done, infos = self.venv.step_wait()
+            t, T0, v = (np.array([i[k] for i in infos], float) for k in ("t", "T0", "tip_v"))
+            return obs, r - (scale * (v / core.v_s) ** 2 * (t > T0 + 1e-9)).astype(r.dtype), done, infos
+
+    return SettleVibration(venv)
 
 
 def _last_checkpoint(out: Path) -> Path | None:
@@ -152,12 +215,22 @@ def train(
     resume: bool = True,
     n_envs: int | None = None,
     verbose: int = 0,
+    threads: int | None = None,
 ) -> dict:
-    """Train `algo` on `env_id`; returns a summary dict (also written to OUT/train.json)."""
+    """Train `algo` on `env_id`; returns a summary dict (also written to OUT/train.json).
+
+    `threads`: torch's intra-op threads (None: torch's default; 1 on a shared machine)."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
     hp = load_hyperparams(algo, env_id, config)
+    stack = frame_stack_of(hp)
+    if threads is not None:
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise TrainingError(f"--threads = {threads!r} is not admissible: must be an integer >= 1")
+        import torch
+
+        torch.set_num_threads(threads)
     if timesteps is not None and (not isinstance(timesteps, int) or timesteps < 1):
         raise TrainingError(f"--timesteps = {timesteps!r} is not admissible: must be an integer >= 1")
     if not isinstance(seed, int) or seed < 0:
@@ -172,7 +245,8 @@ def train(
     if "policy_kwargs" in hp:
         kwargs["policy_kwargs"] = _parse(hp["policy_kwargs"])
     venv, cfg = make_env(env_id, hp, n, seed)
-    eval_env, _ = make_env(env_id, hp, min(eval_episodes, 32), EVAL_SEED)
+    # the same held-out episodes at every evaluation
+    eval_env, _ = make_env(env_id, hp, min(eval_episodes, 32), EVAL_SEED, same_episodes=True)
 
     run = {
         "algo": algo,
@@ -183,6 +257,7 @@ def train(
         "hyperparams": hp,
         "env_config": cfg.to_dict(),
         "residual": residual_spec(hp),
+        "frame_stack": stack,
         "normalize": norm,
         "eval_seed": EVAL_SEED,
         "versions": _versions(),
@@ -194,15 +269,18 @@ def train(
     if last is not None:
         steps = re.findall(r"_(\d+)_steps", last.name)[0]
         venv = VecNormalize.load(str(out / "checkpoints" / f"rl_model_vecnormalize_{steps}_steps.pkl"), venv)
+        venv = VecFrameStack(venv, stack) if stack > 1 else venv
         model = Algo.load(str(last), env=venv, tensorboard_log=str(out / "tb"))
         done = model.num_timesteps
     else:
         venv = VecNormalize(venv, gamma=float(hp.get("gamma", 0.99)), **norm)
+        venv = VecFrameStack(venv, stack) if stack > 1 else venv
         model = Algo(
             hp.get("policy", "MlpPolicy"), venv, seed=seed, tensorboard_log=str(out / "tb"), verbose=verbose, **kwargs
         )
         done = 0
     eval_env = VecNormalize(eval_env, training=False, norm_reward=False, norm_obs=norm.get("norm_obs", True))
+    eval_env = VecFrameStack(eval_env, stack) if stack > 1 else eval_env
     freq = int(eval_freq or max(total // (10 * n), 1))
     callbacks = CallbackList(
         [
@@ -229,7 +307,7 @@ def train(
     wall = time.perf_counter() - t0
     # the final model and its (then frozen) normalisation; the best one on the held-out seeds too
     model.save(str(out / "final_model"))
-    venv.save(str(out / "vecnormalize_final.pkl"))
+    model.get_vec_normalize_env().save(str(out / "vecnormalize_final.pkl"))
     best = out / "best" / "best_model.zip"
     chosen = best if best.exists() else out / "final_model.zip"
     stats = (
@@ -279,6 +357,13 @@ def _versions() -> dict:
     import stable_baselines3
     import torch
 
+    try:
+        import sb3_contrib
+
+        contrib = sb3_contrib.__version__
+    except ImportError:
+        contrib = None
+
     try:  # the code that made the run, when it is a git checkout
         commit = (
             subprocess.run(
@@ -297,6 +382,7 @@ def _versions() -> dict:
         "numpy": np.__version__,
         "torch": torch.__version__,
         "stable_baselines3": stable_baselines3.__version__,
+        "sb3_contrib": contrib,
         "gymnasium": gymnasium.__version__,
         "git_commit": commit,
     }

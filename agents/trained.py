@@ -3,13 +3,16 @@
 `load_policy(path, config)` takes a run folder written by agents.train (model.zip,
 vecnormalize.pkl, run.yaml) or the model.zip inside one, checks that the model's spaces match the
 environment's, and returns an object with the SB3 `predict` signature that evaluates exactly
-what was trained: normalise the observation with the saved statistics (frozen), ask the model
-(deterministic), add the correction to the base policy's action if the run was residual. Its
+what was trained: normalise the observation with the saved statistics (frozen), stack the last
+`frame_stack` normalised observations if the run did (as VecFrameStack: oldest first, zeros before
+an episode's first), ask the model (deterministic; a recurrent one carries its LSTM state), add the
+correction to the base policy's action if the run was residual. The `state` that `predict` returns
+is a dict of the parts it carries (the base's filter, the stacked history, the LSTM state). Its
 `trained_on` is the env id that run.yaml records (`env`, id and version), so that an evaluation
 on another id can warn (rotbeam_env.policy_registry.check_trained_on).
 
 The policies shipped in agents/trained_policies/ are registered by name (entry points of the
-group rotbeam_env.policies, pyproject.toml): `slew_flexible_ppo` below.
+group rotbeam_env.policies, pyproject.toml): `slew_flexible_ppo` and `slew_payload_recurrentppo` below.
 """
 
 from __future__ import annotations
@@ -44,9 +47,12 @@ class TrainedPolicy:
         residual: dict | None,
         config: EnvConfig,
         trained_on: str | None = None,
+        frame_stack: int = 1,
+        recurrent: bool = False,
     ):
         self.model, self.obs_rms, self.clip_obs, self.epsilon = model, obs_rms, clip_obs, epsilon
         self.trained_on = trained_on
+        self.frame_stack, self.recurrent = int(frame_stack), bool(recurrent)
         self.residual = residual
         self.base = make_policy(residual.get("base", "zv"), config) if residual else None
         self.scale = float(residual.get("scale", 0.2)) if residual else 0.0
@@ -58,14 +64,40 @@ class TrainedPolicy:
             (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs
         ).astype(np.float32)
 
+    def stacked(self, norm_obs: np.ndarray, history, episode_start) -> np.ndarray:
+        """(N, frame_stack obs_size): the last frame_stack normalised observations of each row, oldest first,
+        as VecFrameStack (the history of a row whose episode starts is zeros)."""
+        n, d = norm_obs.shape
+        if history is None or history.shape != (n, d * self.frame_stack):
+            history = np.zeros((n, d * self.frame_stack), np.float32)
+        else:
+            history = history.copy()
+            if episode_start is not None:
+                history[np.asarray(episode_start, bool).reshape(n)] = 0.0
+        history = np.roll(history, -d, axis=-1)
+        history[:, -d:] = norm_obs
+        return history
+
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, np.float32)
         single = obs.ndim == 1
         batch = obs[None] if single else obs
-        a, _ = self.model.predict(self.normalize(batch), deterministic=deterministic)
-        a = np.asarray(a, np.float32).reshape(batch.shape[0], -1)
-        if self.base is not None:  # `state` is the base's (the LQR's filter); the network is stateless
-            b, state = self.base.predict(batch, state, episode_start=episode_start)
+        n = batch.shape[0]
+        state = dict(state) if isinstance(state, dict) else {}
+        start = np.ones(n, bool) if episode_start is None and not state else episode_start
+        x = self.normalize(batch)
+        if self.frame_stack > 1:
+            x = state["stack"] = self.stacked(x, state.get("stack"), start)
+        if self.recurrent:
+            starts = np.zeros(n, bool) if start is None else np.asarray(start, bool).reshape(n)
+            a, state["lstm"] = self.model.predict(
+                x, state=state.get("lstm"), episode_start=starts, deterministic=deterministic
+            )
+        else:
+            a, _ = self.model.predict(x, deterministic=deterministic)
+        a = np.asarray(a, np.float32).reshape(n, -1)
+        if self.base is not None:  # the base's own state (the LQR's filter)
+            b, state["base"] = self.base.predict(batch, state.get("base"), episode_start=start)
             a = composite_action(b, a, self.scale)
         else:
             a = np.clip(a, -1.0, 1.0)
@@ -85,6 +117,8 @@ def load_policy(path: str | Path, config: EnvConfig) -> TrainedPolicy:
     run = yaml.safe_load(run_file.read_text()) if run_file.exists() else {}
     algo = (run or {}).get("algo", "ppo")
     Algo = {"ppo": PPO, "sac": SAC}.get(algo)
+    if algo == "recurrentppo":
+        from sb3_contrib import RecurrentPPO as Algo
     if Algo is None:
         raise PolicyLoadError(f"{run_file}: unknown algo {algo!r}")
     try:
@@ -93,7 +127,8 @@ def load_policy(path: str | Path, config: EnvConfig) -> TrainedPolicy:
         raise PolicyLoadError(f"policy {str(model_file)!r} cannot be loaded as a {algo.upper()} model: {exc}") from None
     from rotbeam_env.envs.core import Core
 
-    obs_size = Core(config, 1).obs_size
+    stack = int((run or {}).get("frame_stack") or 1)
+    obs_size = Core(config, 1).obs_size * stack
     if model.observation_space.shape != (obs_size,) or model.action_space.shape != (1,):
         raise PolicyLoadError(
             f"policy {str(model_file)!r} does not match the environment: model spaces "
@@ -106,7 +141,17 @@ def load_policy(path: str | Path, config: EnvConfig) -> TrainedPolicy:
             vn = pickle.load(f)  # a VecNormalize without its venv (SB3 pickles it so)
         if getattr(vn, "norm_obs", False):
             obs_rms, clip_obs, eps = vn.obs_rms, float(vn.clip_obs), float(vn.epsilon)
-    return TrainedPolicy(model, obs_rms, clip_obs, eps, (run or {}).get("residual"), config, (run or {}).get("env"))
+    return TrainedPolicy(
+        model,
+        obs_rms,
+        clip_obs,
+        eps,
+        (run or {}).get("residual"),
+        config,
+        (run or {}).get("env"),
+        frame_stack=stack,
+        recurrent=algo == "recurrentppo",
+    )
 
 
 def shipped(name: str) -> Path:
@@ -117,3 +162,8 @@ def shipped(name: str) -> Path:
 def slew_flexible_ppo(config: EnvConfig) -> TrainedPolicy:
     """Residual PPO on the LQR baseline, trained on rotbeam_env/SlewFlexible-v0 (shipped)."""
     return load_policy(shipped("slew_flexible_ppo"), config)
+
+
+def slew_payload_recurrentppo(config: EnvConfig) -> TrainedPolicy:
+    """Residual RecurrentPPO (an LSTM) on the LQR baseline, trained on rotbeam_env/SlewPayload-v0 (shipped)."""
+    return load_policy(shipped("slew_payload_recurrentppo"), config)

@@ -76,3 +76,26 @@ rotbeam_env/Eq38-v0:
   gamma: 0.99
   learning_rate: !!float 3e-4
   policy_kwargs: "dict(log_std_init=-1.5)"
+# SlewPayload-v0 from scratch: no classical base, the env's own reward (configs/envs/slew_payload.yaml).
+# The payload is not observed; this feed-forward agent sees only the current measurements.
+# Exploration is state-dependent (gSDE), so the noise is correlated over sde_sample_freq intervals: with
+# independent noise per interval the hub angle at T0 (the double integral of the actions) barely varies,
+# and a first run with it (log_std_init -1, gamma 0.995) turned the hub the wrong way within 4e5 steps.
+# gamma 0.999: the positioning cost comes after T0, up to 180 intervals after the first actions.
+rotbeam_env/SlewPayload-v0:
+  n_envs: 16
+  n_timesteps: !!float 1.2e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.999
+  gae_lambda: 0.98
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  use_sde: true
+  sde_sample_freq: 16
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"

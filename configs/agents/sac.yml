@@ -67,3 +67,20 @@ rotbeam_env/Eq38-v0:
   learning_starts: 2000
   train_freq: 8
   gradient_steps: 8
+# SlewPayload-v0 from scratch: no classical base, the env's own reward (configs/envs/slew_payload.yaml),
+# rewards normalised (a diverged episode's termination bound is orders above a good episode's cost);
+# gamma 0.995: the positioning cost comes after T0, up to 180 intervals after the first actions.
+rotbeam_env/SlewPayload-v0:
+  n_envs: 16
+  n_timesteps: !!float 4e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  learning_rate: !!float 3e-4
+  buffer_size: 600000
+  batch_size: 256
+  learning_starts: 8000
+  gamma: 0.995
+  tau: 0.005
+  train_freq: 4
+  gradient_steps: 8
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=[128, 128])"
