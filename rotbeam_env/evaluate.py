@@ -27,6 +27,7 @@ import numpy as np
 
 from rotbeam_env.envs.config import EnvConfig
 from rotbeam_env.envs.core import METRICS
+from rotbeam_env.envs.randomize import derived_names
 from rotbeam_env.envs.registration import ENVS
 
 #: Units of the metrics (core.Core.metrics).
@@ -281,7 +282,8 @@ def _run_batch(env, policy, seed: int) -> dict[str, np.ndarray]:
     params = {k: np.asarray(info[k], float).copy() for k in param_keys}
     T0, target = np.asarray(info["T0"], float).copy(), np.asarray(info["target"], float).copy()
     if getattr(policy, "oracle", False):  # the privileged interface: the episodes' true plant parameters
-        policy.set_plant({k: v.copy() for k, v in params.items()})
+        derived = derived_names(env.core.cfg)  # (they follow from the drawn ones: a reset refuses them)
+        policy.set_plant({k: v.copy() for k, v in params.items() if k not in derived})
     state, start = None, np.ones(b, bool)
     for k in range(S):
         actions, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -317,7 +319,8 @@ def evaluate(
     Privileged interface (oracles): a policy whose attribute `oracle` is true is handed each batch's
     true plant parameters right after its reset, as `policy.set_plant(params)` with `params` the
     episodes' drawn parameters ({key: (B,) array}, the keys of `info` that the reset drew, e.g.
-    `payload.mass`, `hub.k_v`). Such a policy is an upper bound for controllers that do not know the
+    `payload.mass`, `hub.k_v`; not the derived ones, such as `task.T0` of a `task.T0_ratio` task, which
+    follow from them and which `reset(options={"params": ...})` refuses). Such a policy is an upper bound for controllers that do not know the
     plant, not a competitor; tables label it as it is named (e.g. `mpc-oracle`)."""
     from rotbeam_env.envs.vector_env import RotbeamVectorEnv
     from rotbeam_env.policy_registry import check_trained_on

@@ -238,3 +238,33 @@ def _has_policies() -> bool:
     except ImportError:
         return False
     return True
+
+
+class _RecordingOracle:
+    """A privileged policy that records what the evaluator hands it and holds the hub still."""
+
+    oracle = True
+
+    def __init__(self):
+        self.given = []
+
+    def set_plant(self, params):
+        self.given.append(params)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(obs), 1), np.float32), state
+
+
+def test_oracle_is_handed_the_drawn_parameters_that_a_reset_accepts():
+    """SlewPayload-v0 derives task.T0 from task.T0_ratio: the oracle gets the drawn parameters only, and a
+    reset with them reproduces the episode's plant (the payload) exactly."""
+    import gymnasium as gym
+
+    policy = _RecordingOracle()
+    evaluate("rotbeam_env/SlewPayload-v0", policy, 2, seed=7, batch=2, progress=False)
+    (params,) = policy.given
+    assert "payload.mass" in params and "task.T0_ratio" in params and "task.T0" not in params
+    env = gym.make("rotbeam_env/SlewPayload-v0")
+    for i in range(2):
+        _, info = env.reset(seed=0, options={"params": {k: float(v[i]) for k, v in params.items()}})
+        assert info["payload.mass"] == params["payload.mass"][i]
