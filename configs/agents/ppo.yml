@@ -2,6 +2,29 @@
 # and by `python -m rl_zoo3.train --algo ppo --env ID --gym-packages rotbeam_env --conf-file configs/agents/ppo.yml`.
 # The agent learns a correction added to the LQR baseline's action (agents/residual.py, agents/lqr.py);
 # the env's reward weights are raised on positioning so that the target is met to 1e-3 rad (docs/agents.md).
+# v2: the co-rotational plant (the same settings as v1)
+rotbeam_env/SlewFlexible-v2:
+  n_envs: 32
+  n_timesteps: !!float 1.2e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: lqr
+        scale: 0.1
+  env_kwargs:
+    config:
+      reward: {vibration: 1.0, position: 300.0, rate: 300.0, effort: 0.001, divergence: 100.0, final: 3000.0}
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 1e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
 # v1: the current plant; termination bound (a diverged episode is charged what it could still cost)
 rotbeam_env/SlewFlexible-v1:
   n_envs: 32

@@ -1,4 +1,26 @@
 # SAC hyperparameters in the rl-zoo3 layout (see ppo.yml).
+# v2: the co-rotational plant (the same settings as v1)
+rotbeam_env/SlewFlexible-v2:
+  n_envs: 8
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: zv
+        scale: 0.2
+  env_kwargs:
+    config:
+      reward: {vibration: 1.0, position: 1000.0, rate: 100.0, effort: 0.001, divergence: 100.0}
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.99
+  tau: 0.005
+  train_freq: 8
+  gradient_steps: 8
+  policy_kwargs: "dict(log_std_init=-2, net_arch=[64, 64])"
 # v1: the current plant; termination bound (a diverged episode is charged what it could still cost)
 rotbeam_env/SlewFlexible-v1:
   n_envs: 8
