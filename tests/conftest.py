@@ -54,3 +54,11 @@ def tiny_study(tmp_path):
         return path
 
     return write
+
+
+def both(monkeypatch, run):
+    """(numpy result, compiled result) of run(), ROTBEAM_KERNEL set to numpy then numba."""
+    monkeypatch.setenv("ROTBEAM_KERNEL", "numpy")
+    ref = run()
+    monkeypatch.setenv("ROTBEAM_KERNEL", "numba")
+    return ref, run()

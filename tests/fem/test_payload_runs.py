@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import PAPER
+from conftest import PAPER, both
 from rotbeam_env import simulate
 from rotbeam_env.config import ConfigError, load_config
 from rotbeam_env.envs import randomize
@@ -91,19 +91,12 @@ def test_config_payload_reaches_the_model():
 PAYLOAD_RUN = ["beam.elements=6", "payload.mass=0.1", "payload.inertia=2e-4"]
 
 
-def _both(monkeypatch, run):
-    monkeypatch.setenv("ROTBEAM_KERNEL", "numpy")
-    ref = run()
-    monkeypatch.setenv("ROTBEAM_KERNEL", "numba")
-    return ref, run()
-
-
 def test_compiled_equals_numpy_with_a_payload(monkeypatch):
     """The compiled step takes fA, fT, Ghat, Phi of the modal system: one payload and per-sample payloads."""
     pytest.importorskip("numba")
     config = load_config(overrides=PAYLOAD_RUN)
     law = make_law("eq39", psi0=0.6, T0=0.2)
-    ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 0.3, 1e-3))
+    ref, new = both(monkeypatch, lambda: simulate.simulate(config, law, 0.3, 1e-3))
     assert rel_max(new.tip_v, ref.tip_v) < 1e-10 and rel_max(new.tip_u, ref.tip_u) < 1e-10
     model = build_model(
         sections=PAPER,
@@ -114,7 +107,7 @@ def test_compiled_equals_numpy_with_a_payload(monkeypatch):
         payload_inertia=np.array([0.0, 2e-4, 1e-3]),
     )
     law3 = make_law("eq39", psi0=np.full(3, 0.6), T0=np.full(3, 0.2))
-    ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law3, 0.3, 1e-3, model=model))
+    ref, new = both(monkeypatch, lambda: simulate.simulate(config, law3, 0.3, 1e-3, model=model))
     assert rel_max(new.tip_v, ref.tip_v) < 1e-10
     assert rel_max(ref.tip_v[:, 1], simulate.simulate(config, law, 0.3, 1e-3).tip_v[:, 0]) < 1e-10
 

@@ -41,11 +41,3 @@ def paper(*overrides):
 def kane(*overrides):
     """configs/kane.yaml with KANE_FULL, then `overrides`."""
     return load_config(KANE, [*KANE_FULL, *overrides])
-
-
-def both(monkeypatch, run):
-    """(numpy result, compiled result) of run(), ROTBEAM_KERNEL set to numpy then numba."""
-    monkeypatch.setenv("ROTBEAM_KERNEL", "numpy")
-    ref = run()
-    monkeypatch.setenv("ROTBEAM_KERNEL", "numba")
-    return ref, run()

@@ -15,8 +15,9 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from solver_helpers import KANE, both, rel_nanmax
+from solver_helpers import KANE, rel_nanmax
 
+from conftest import both
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
 from rotbeam_env.envs.config import load_env_config

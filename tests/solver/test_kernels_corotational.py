@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from conftest import both
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
 from rotbeam_env.fem import corotational as cr
@@ -107,19 +108,12 @@ def test_band_holds_every_non_zero():
 
 
 # -------------------------------------------------------------------------------------------- runs
-def _both(monkeypatch, run):
-    monkeypatch.setenv("ROTBEAM_KERNEL", "numpy")
-    ref = run()
-    monkeypatch.setenv("ROTBEAM_KERNEL", "numba")
-    return ref, run()
-
-
 def test_kane_spin_up_equals_numpy(monkeypatch):
     """Kane's spin-up at 10 elements for 4 s (tip lag to about 2 % of L): Newton on the stiff axial
     coupling most steps; the validity record (largest strain and chord-relative rotation) too."""
     config = load_config(KANE, ["beam.elements=10"])
     law = make_law("spinup", omega_s=6.0, t_s=15.0)
-    ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 4.0, 0.01))
+    ref, new = both(monkeypatch, lambda: simulate.simulate(config, law, 4.0, 0.01))
     assert not ref.failed.any() and np.abs(ref.tip_v).max() > 0.01 * config.beam.length
     assert ref.meta["newton_sample_steps"] > 0  # the Newton branch is exercised
     assert new.meta["newton_sample_steps"] == ref.meta["newton_sample_steps"]
@@ -155,7 +149,7 @@ def test_slew_payload_batch_equals_numpy(monkeypatch):
     shards on the threads, on both paths: observations, dofs and metrics."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        ref, new = _both(monkeypatch, lambda: _payload_episodes(8, 150, 3))
+        ref, new = both(monkeypatch, lambda: _payload_episodes(8, 150, 3))
     (o_ref, q_ref, m_ref, c_ref, r_ref), (o_new, q_new, m_new, c_new, r_new) = ref, new
     assert not c_ref and c_new
     assert np.abs(q_ref).max() > 0
@@ -250,7 +244,7 @@ def test_rotary_inertia_does_not_soften_the_stepper(monkeypatch):
         st.set_law(st.law)
         return st.advance(t[-1], t)[..., 0] - q_s[:, model.tip_v], st.compiled
 
-    (v_ref, c_ref), (v_new, c_new) = _both(monkeypatch, run)
+    (v_ref, c_ref), (v_new, c_new) = both(monkeypatch, run)
     assert not c_ref and c_new
     assert rel_max(v_new, v_ref) < 1e-9
     for b in range(2):
@@ -268,7 +262,7 @@ def test_spin_up_with_a_heavy_tip_disc_against_radau(monkeypatch):
     law = make_law("spinup", omega_s=6.0, t_s=15.0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        ref, new = _both(monkeypatch, lambda: simulate.simulate(config, law, 8.0, 0.01))
+        ref, new = both(monkeypatch, lambda: simulate.simulate(config, law, 8.0, 0.01))
     assert rel_max(new.tip_v, ref.tip_v) < 1e-9
     exact = radau(config, law, 8.0, ref.t, rtol=1e-8, atol_q=1e-11, atol_v=1e-9)["tip_v"]
     assert np.abs(ref.tip_v[:, 0] - exact).max() < 1.5e-3 * np.abs(exact).max()

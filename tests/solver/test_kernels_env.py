@@ -10,8 +10,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from solver_helpers import both
 
+from conftest import both
 from rotbeam_env.envs.config import load_env_config
 from rotbeam_env.solver.compiled.jit import AVAILABLE
 
