@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 
@@ -22,15 +21,14 @@ from rotbeam_env.config import load_config
 from rotbeam_env.laws import make_law
 from rotbeam_env.simulate import model_from_config, simulate
 from rotbeam_env.uq.montecarlo import RunOptions, run_monte_carlo
-from rotbeam_env.uq.study import list_studies, load_study, probability_model
+from rotbeam_env.uq.study import beam_config_path, list_studies, load_study, probability_model
 
 STRAINS = ("full", "corotational")
 
 
 def run(spec, strain: str, samples: int) -> dict:
     """The study's mean, band, mean-model history and wall time [s] with `strain`."""
-    path = Path(spec.config) if Path(spec.config).is_absolute() else Path(spec.source).parent / spec.config
-    config = load_config(path, [f"model.strain={strain}"])
+    config = load_config(beam_config_path(spec), [f"model.strain={strain}"])
     model = model_from_config(config)
     prob = probability_model(spec, model.k_auto)
     t0 = time.perf_counter()

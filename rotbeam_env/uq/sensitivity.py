@@ -24,7 +24,7 @@ from rotbeam_env.laws import law_from_spec
 from rotbeam_env.simulate import model_from_config, simulate
 from rotbeam_env.uq.montecarlo import RunOptions, run_monte_carlo, simulator_arguments
 from rotbeam_env.uq.probability import ProbabilityModel
-from rotbeam_env.uq.study import StudySpec, _config_path, load_study, probability_model
+from rotbeam_env.uq.study import StudySpec, beam_config_path, load_study, probability_model
 
 #: Scalar quantities of interest of `study_sensitivity`, in output order.
 QOIS = ("peak_abs_tip_v", "rms_tip_v_after", "final_tip_v")
@@ -188,7 +188,7 @@ def study_sensitivity(
     """
     spec = _spec(name_or_file)
     start = time.perf_counter()
-    config = load_config(_config_path(spec))
+    config = load_config(beam_config_path(spec))
     model = model_from_config(config)
     prob = probability_model(spec, model.k_auto)
     names = prob.names  # every study variable is random: columns = random_names, canonical order
@@ -220,7 +220,7 @@ def one_at_a_time(name_or_file: str | Path | StudySpec, *, samples: int = 100, s
     Variable i uses seed `seed + i` (i its position among the study's variables).
     """
     spec = _spec(name_or_file)
-    config = load_config(_config_path(spec))
+    config = load_config(beam_config_path(spec))
     model = model_from_config(config)
     prob = probability_model(spec, model.k_auto)
     means = dict(zip(prob.names, prob.means()))

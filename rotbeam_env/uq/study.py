@@ -121,7 +121,8 @@ def load_study(name_or_file: str | Path) -> StudySpec:
     return spec
 
 
-def _config_path(spec: StudySpec) -> Path:
+def beam_config_path(spec: StudySpec) -> Path:
+    """The study's beam config file (`config`, relative to the study file unless absolute)."""
     p = Path(spec.config)
     return p if p.is_absolute() else (Path(spec.source).parent / p)
 
@@ -166,7 +167,7 @@ def run_study(
                 f"{old.get('samples')} samples, seed {old.get('seed')}); pass --overwrite or another --out"
             )
     out.mkdir(parents=True, exist_ok=True)
-    config = load_config(_config_path(spec))
+    config = load_config(beam_config_path(spec))
     model = model_from_config(config)
     prob = probability_model(spec, model.k_auto)
     start = time.perf_counter()
