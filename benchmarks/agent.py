@@ -129,25 +129,6 @@ def payload_ood(low: float = 0.4, high: float = 0.6):
     )
 
 
-class DrawnPlantOracle:
-    """mpc-oracle handed only the drawn parameters: the evaluator's set_plant also passes the derived ones
-    (task.T0, payload.inertia), which the oracle's plant builder refuses and recomputes itself."""
-
-    oracle = True
-
-    def __init__(self, cfg):
-        from agents.mpc import OracleMPCPolicy
-        from rotbeam_env.envs.randomize import derived_names
-
-        self.policy, self.derived = OracleMPCPolicy(cfg), set(derived_names(cfg))
-
-    def set_plant(self, params):
-        self.policy.set_plant({k: v for k, v in params.items() if k not in self.derived})
-
-    def predict(self, *args, **kwargs):
-        return self.policy.predict(*args, **kwargs)
-
-
 def cached_evaluate(cfg, policy: str, episodes: int, seed: int, cache: Path | None):
     """evaluate(), reusing a result pickled in `cache` for the same config, policy (and model file) and seeds."""
     import hashlib
@@ -159,8 +140,7 @@ def cached_evaluate(cfg, policy: str, episodes: int, seed: int, cache: Path | No
     f = cache / f"{Path(policy).name}_{hashlib.sha1(repr(key).encode()).hexdigest()[:12]}.pkl" if cache else None
     if f is not None and f.exists():
         return pickle.loads(f.read_bytes())
-    pol = DrawnPlantOracle(cfg) if policy == ORACLE else policy
-    res = evaluate(cfg, pol, episodes, seed, progress=False)
+    res = evaluate(cfg, policy, episodes, seed, progress=False)
     res.policy = Path(policy).name if "/" in policy else policy
     if f is not None:
         from rotbeam_env.atomic import atomic_write
