@@ -4,10 +4,12 @@ The slender arm of SlewPayload-v0 (3.5 m AS4/3501 box, 6 elements, co-rotational
 Rayleigh damping of the config) is released from rest at a static tip deflection (a dead transverse
 tip load, solved by Newton under displacement control, so that every mode starts in equilibrium) and
 vibrates for 4 s with the hub at rest. Prints a Markdown table of max |tip_v - ref| / max |ref| for
-several tip deflections (per cent of L) and steps, against Radau (rtol 1e-8); "fails" where the
-end-of-step solve fails. docs/integrator.md quotes the table.
+several tip deflections (per cent of L) and steps, against Radau (rtol 1e-8), in the undeformed modes
+and with the modes rebased on the deformed state's tangent (`integrator.rebase_angle`); "fails"
+where the end-of-step solve fails. docs/integrator.md quotes the table.
 
-    ROTBEAM_KERNEL=numpy python benchmarks/large_deflection.py [--deflections 1 2 3.5 5] [--steps 2 5 10 20]
+    ROTBEAM_KERNEL=numpy python benchmarks/large_deflection.py [--deflections 1 2 3.5 5 7.5 10]
+        [--steps 2 5 10 20] [--rebase-angle 0.005]
 """
 
 from __future__ import annotations
@@ -20,9 +22,8 @@ import numpy as np
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
 from rotbeam_env.fem.modal import modal_system
-from rotbeam_env.fem.model import internal_force, stiffness, tangent
 from rotbeam_env.laws import make_law
-from rotbeam_env.reference import radau
+from rotbeam_env.reference import radau, static_tip_deflection
 from rotbeam_env.solver.stepper import Stepper
 
 #: The plant of configs/envs/slew_payload.yaml without its payload.
@@ -40,33 +41,21 @@ ARM = [
 T_END, DT_OUT = 4.0, 0.02
 
 
-def static_deflection(config, model, tip: float) -> np.ndarray:
-    """Free dofs (n,) of the cantilever under the dead transverse tip load that deflects its tip by `tip` [m]:
-    Newton on (q, P) with the tip displacement prescribed (displacement control passes no limit point)."""
-    K = stiffness(model, *simulate.springs(config, model))[0]
-    n, i = model.n, model.tip_v
-    e = np.zeros(n)
-    e[i] = 1.0
-    q, P = np.zeros((1, n)), tip / np.linalg.solve(K, e)[i]
-    A = np.zeros((n + 1, n + 1))
-    A[:-1, -1], A[-1, i] = -e, 1.0
-    for _ in range(100):
-        A[:-1, :-1] = K + tangent(model, q)[0]
-        r = np.concatenate([P * e - q[0] @ K - internal_force(model, q)[0], [tip - q[0, i]]])
-        x = np.linalg.solve(A, r)
-        q[0] += x[:-1]
-        P += x[-1]
-        if np.abs(x[:-1]).max() <= 1e-14 * max(abs(tip), 1e-300):
-            return q[0]
-    raise RuntimeError(f"static_deflection: Newton did not converge at tip = {tip} m")
-
-
-def release(config, q0: np.ndarray, h: float, t: np.ndarray) -> tuple[np.ndarray, bool]:
-    """tip_v (K,) [m] of the free vibration from rest at q0 (n,) with step h [s] (numpy path); and whether it failed."""
+def release(config, q0: np.ndarray, h: float, t: np.ndarray, rebase_angle=None) -> tuple[np.ndarray, bool]:
+    """tip_v (K,) [m] of the free vibration from rest at q0 (n,) with step h [s] (numpy path), its modes
+    rebased past `rebase_angle` [rad] (None: never); and whether it failed."""
     model = simulate.model_from_config(config)
     system = modal_system(model, *simulate.springs(config, model), config.beam.clamp_angle, tuple(config.damping.zeta))
     law = make_law("constant", omega=0.0)
-    st = Stepper(model=model, system=system, law=law, h=h, probes=simulate.probes(model), kernel="numpy")
+    st = Stepper(
+        model=model,
+        system=system,
+        law=law,
+        h=h,
+        probes=simulate.probes(model),
+        kernel="numpy",
+        rebase_angle=rebase_angle,
+    )
     st.eta[:] = (q0 @ model.M[0]) @ system.Phi[0]  # Phi^T M Phi = I
     st.deta[:] = 0.0
     st.set_law(law)
@@ -77,26 +66,36 @@ def release(config, q0: np.ndarray, h: float, t: np.ndarray) -> tuple[np.ndarray
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument(
-        "--deflections", type=float, nargs="+", default=[1.0, 2.0, 3.5, 5.0], help="tip deflections [% of L]"
+        "--deflections", type=float, nargs="+", default=[1.0, 2.0, 3.5, 5.0, 7.5, 10.0], help="tip deflections [% of L]"
     )
     ap.add_argument("--steps", type=float, nargs="+", default=[2.0, 5.0, 10.0, 20.0], help="integrator steps [ms]")
+    ap.add_argument(
+        "--rebase-angle",
+        type=float,
+        nargs="+",
+        default=[0.005],
+        help="integrator.rebase_angle values [rad] to tabulate beside the undeformed modes",
+    )
     args = ap.parse_args(argv)
     config = load_config(overrides=ARM)
     model = simulate.model_from_config(config)
     t = DT_OUT * np.arange(1, round(T_END / DT_OUT) + 1)
-    print("| tip deflection / L | " + " | ".join(f"{h:g} ms" for h in args.steps) + " |")
-    print("|---|" + "---|" * len(args.steps))
+    bases = [None, *args.rebase_angle]
+    print("| tip deflection / L | modes | " + " | ".join(f"{h:g} ms" for h in args.steps) + " |")
+    print("|---|---|" + "---|" * len(args.steps))
     walls = []
     for pct in args.deflections:
-        q0 = static_deflection(config, model, pct / 100.0 * config.beam.length)
+        q0 = static_tip_deflection(config, model, pct / 100.0 * config.beam.length)
         t0 = time.perf_counter()
         ref = radau(config, make_law("constant", omega=0.0), T_END, t, q0=q0, rtol=1e-8)["tip_v"]
         walls.append(time.perf_counter() - t0)
-        cells = []
-        for h in args.steps:
-            tip, failed = release(config, q0, h / 1e3, t)
-            cells.append("fails" if failed else f"{np.max(np.abs(tip - ref)) / np.max(np.abs(ref)):.1e}")
-        print(f"| {pct:g} % | " + " | ".join(cells) + " |", flush=True)
+        for angle in bases:
+            cells = []
+            for h in args.steps:
+                tip, failed = release(config, q0, h / 1e3, t, angle)
+                cells.append("fails" if failed else f"{np.max(np.abs(tip - ref)) / np.max(np.abs(ref)):.1e}")
+            label = "undeformed" if angle is None else f"rebased past {angle:g} rad"
+            print(f"| {pct:g} % | {label} | " + " | ".join(cells) + " |", flush=True)
     print("\nRadau (rtol 1e-8) wall time per deflection: " + ", ".join(f"{w:.1f} s" for w in walls))
 
 

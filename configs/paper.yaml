@@ -27,6 +27,7 @@ integrator:
   dt: auto             # time step [s]: auto or a number > 0
   rtol: 1.0e-6         # tolerance of the end-of-step solve [-], in (0, 1)
   max_iter: 8          # iterations per step [-], integer >= 1
+  rebase_angle: .inf   # [rad]: rebase the modes on the deformed tangent past this rotation; .inf: never (docs/integrator.md)
 payload:
   mass: 0.0            # m_p [kg] of a rigid body centred on the tip (docs/payload.md), >= 0; 0: none
   inertia: 0.0         # J_p [kg m^2] about its own centre, >= 0

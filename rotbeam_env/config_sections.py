@@ -179,11 +179,20 @@ class IntegratorConfig:
     dt: float | Literal["auto"] = "auto"  # time step [s]; "auto": chosen by the integrator
     rtol: float = 1e-6  # relative tolerance of the end-of-step solve [-]
     max_iter: int = 8  # maximum (Newton or fixed-point) iterations per step [-]
+    # rebase a sample's modes on its deformed state's tangent when a section rotation has moved by
+    # more than this since the last basis [rad]; inf: the undeformed modes throughout
+    rebase_angle: float = math.inf
 
     def __post_init__(self) -> None:
         fix(self, "dt", number("> 0", lambda x: x > 0, ("auto",)))
         fix(self, "rtol", number("> 0 and < 1", lambda x: 0 < x < 1))
         fix(self, "max_iter", count)
+        fix(self, "rebase_angle", number("> 0 and < 1", lambda x: 0 < x < 1, inf=True))
+
+    @property
+    def rebase(self) -> float | None:
+        """rebase_angle [rad] as the Stepper takes it (None: never)."""
+        return None if math.isinf(self.rebase_angle) else float(self.rebase_angle)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -145,3 +145,24 @@ def radau(
         "nfev": nfev,
         "wall_s": wall,
     }
+
+
+def static_tip_deflection(config, model, tip: float) -> np.ndarray:
+    """Free dofs (n,) [m, rad] of the cantilever (hub at rest) under the dead transverse tip load that deflects its tip by `tip` [m]:
+    Newton on (q, P) with the tip displacement prescribed (displacement control passes no limit point)."""
+    K = stiffness(model, *springs(config, model))[0]
+    n, i = model.n, model.tip_v
+    e = np.zeros(n)
+    e[i] = 1.0
+    q, P = np.zeros((1, n)), tip / np.linalg.solve(K, e)[i]
+    A = np.zeros((n + 1, n + 1))
+    A[:-1, -1], A[-1, i] = -e, 1.0
+    for _ in range(100):
+        A[:-1, :-1] = K + tangent(model, q)[0]
+        r = np.concatenate([P * e - q[0] @ K - internal_force(model, q)[0], [tip - q[0, i]]])
+        x = np.linalg.solve(A, r)
+        q[0] += x[:-1]
+        P += x[-1]
+        if np.abs(x[:-1]).max() <= 1e-14 * max(abs(tip), 1e-300):
+            return q[0]
+    raise RuntimeError(f"static_tip_deflection: Newton did not converge at tip = {tip} m")

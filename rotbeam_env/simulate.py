@@ -224,6 +224,7 @@ def simulate(
             rtol=config.integrator.rtol,
             max_fixed_point=config.integrator.max_iter,
             probes=probes(model),
+            rebase_angle=config.integrator.rebase,
         )
         first = stepper.probe_now()
         out = stepper.advance(t_end, t_out[1:], callback=(lambda s: bar.update(idx.size)) if bar else None)

@@ -83,6 +83,7 @@ class Plant:
             rtol=cfg.plant.integrator.rtol,
             max_fixed_point=cfg.plant.integrator.max_iter,
             probes=probes,
+            rebase_angle=cfg.plant.integrator.rebase,
         )
         self.psi = np.zeros(self.B)  # hub angle [rad]
         self.omega = np.zeros(self.B)  # hub rate [rad/s]

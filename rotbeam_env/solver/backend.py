@@ -74,4 +74,5 @@ def compiled_stepper(stepper, required: bool = False) -> bridge.CompiledStepper:
         max_fixed_point=stepper.max_fixed_point,
         rtol=stepper.rtol,
         max_newton=stepper.max_newton,
+        rebasing=stepper.rebasing,
     )

@@ -24,16 +24,17 @@ from rotbeam_env.solver.arrays import matvec
 from rotbeam_env.solver.state import LowModes, Stats
 
 
-def stiffening(model: BeamModel, system: ModalSystem, k: int) -> np.ndarray:
+def stiffening(model: BeamModel, system: ModalSystem, k: int, geometric: bool = True) -> np.ndarray:
     """g (B, k): the k low modes' stiffness per unit psi'^2 beyond the -1 of the softening of M:
     diag(Phi^T K_nl(q_1) Phi), q_1 = K^-1 f_A the centrifugal deflection per unit psi'^2, plus
     diag(Ihat), the rotary part that does not soften (`rotary_mass`; 0 for the paper's energies).
 
     K_nl of the cubic energy is linear in q, so the geometric stiffness at hub speed Omega
-    is Omega^2 K_nl(q_1) to first order."""
+    is Omega^2 K_nl(q_1) to first order. `geometric` False: the rotary part alone (for modes of
+    the tangent at a deformed state, `rebase`, whose stiffness holds its pre-stress already)."""
     B = system.omega.shape[0]
     g = np.zeros((B, k))
-    if model.nonlinear:
+    if model.nonlinear and geometric:
         q1 = matvec(system.Phi, system.fA / system.omega**2)
         # only the re-linearised modes use it: the tangent projected on them (the full tangent
         # took 5.4 of a 64-env reset's 15 ms)
@@ -60,6 +61,7 @@ class ModalRHS:
 
     def __init__(self, model: BeamModel, system: ModalSystem, low: LowModes, stats: Stats):
         self.model, self.system, self.low, self.stats = model, system, low, stats
+        self.rebasing = None  # a solver.rebase.Rebasing: the samples' modes of a deformed state
 
     def __call__(self, hub, eta, deta, idx=None):
         """rho for hub = (psi', psi'') and the state of all samples or the subset idx; (rho, q)."""
@@ -80,6 +82,8 @@ class ModalRHS:
             r = r - matvec(s.PhiT[sl], f)
         k = self.low.k
         r[:, :k] += self.low.shift[sl] * eta[:, :k]  # moved into the propagator
+        if self.rebasing is not None and self.rebasing.on.any():
+            r += self.rebasing.linear(idx, eta, deta)
         self.stats.evaluations += 1
         return r, q
 
@@ -106,6 +110,10 @@ class ModalRHS:
         D_eta = (w**2)[:, None, None] * eye + 0.5 * a[:, None, None] * s.Ghat[idx]
         low = np.arange(self.low.k)
         D_eta[:, low, low] += self.low.shift[idx]  # the re-linearised part moved into the propagator
+        if self.rebasing is not None:  # rho_b's N (xi + eta2 xi')
+            N = self.rebasing.N[idx]
+            D_eta = D_eta + N
+            D_deta = D_deta + self.rebasing.base.rayleigh[idx, 1][:, None, None] * N
         nonlinear, rotary = self.model.nonlinear, self.model.rotary_mass is not None
         if nonlinear or rotary:  # d f / dq of f = f_nl(q) + psi'^2 R q
             model = self.model.take(idx)

@@ -45,6 +45,7 @@ from rotbeam_env.fem.model import BeamModel
 from rotbeam_env.solver import backend, samples
 from rotbeam_env.solver.dense import DenseOutput, Probes, Step, Window
 from rotbeam_env.solver.newton import Tolerance
+from rotbeam_env.solver.rebase import Rebasing
 from rotbeam_env.solver.retry import retry_in_halves
 from rotbeam_env.solver.rho import ModalRHS, stiffening
 from rotbeam_env.solver.state import ChordState, HubEnd, LowModes, ModalState, Records, RhoHistory, Stats, StepperState  # noqa: F401
@@ -59,7 +60,9 @@ class Stepper:
     `h` step [s]; `rtol` tolerance of the end-of-step solve (relative, modal energy norm);
     `max_fixed_point` iterations before Newton; `probes` maps a name to (row over the free
     dofs (n,), "disp" | "vel"); `kernel`: "auto" (the compiled path where numba is importable
-    and ROTBEAM_KERNEL is not "numpy"), "numba" or "numpy".
+    and ROTBEAM_KERNEL is not "numpy"), "numba" or "numpy"; `rebase_angle` [rad]: rebase a sample's
+    modes on the tangent of its deformed state when a section rotation has moved by more than
+    this since its last basis (`rebase`; None: the undeformed modes throughout).
     """
 
     model: BeamModel
@@ -72,6 +75,7 @@ class Stepper:
     probes: dict = field(default_factory=dict)
     t: float = 0.0
     kernel: str = "auto"
+    rebase_angle: float | None = None
 
     def __post_init__(self):
         B, n = self.system.omega.shape
@@ -87,6 +91,8 @@ class Stepper:
             ModalState.at_rest(B, n), None, low, HubEnd(), ChordState.empty(B, n), Records.clean(B, n), Stats.of(B)
         )
         self.rhs = ModalRHS(self.model, self.system, low, self.state.stats)
+        self.rebasing = None if self.rebase_angle is None else Rebasing(self.model, self.system, self.rebase_angle)
+        self.rhs.rebasing = self.rebasing
         self.props = StepPropagators(self.system, k)
         self.signals = Probes(self.probes, self.system.Phi)
         self.dense = DenseOutput(self.signals, self.props, self.h)
@@ -148,6 +154,8 @@ class Stepper:
         idx = np.asarray(idx, int)
         self._apply_jump()  # (the other samples' pending jump of the hub terms, with their state)
         samples.replace_plants(self.system, self.model, idx, system, model, self.B)
+        if self.rebasing is not None:
+            self.rebasing.reset(idx, system)
         self.refresh_probes(idx)
         samples.reset_state(self.state, idx, stiffening(self.model.take(idx), system, self.k) - 1.0)
         self.props.clear()  # the propagators hold every sample's rows
@@ -158,6 +166,36 @@ class Stepper:
     def rho(self, hub, eta, deta, idx=None):
         """rho for hub = (psi', psi'') and the state of all samples or the subset idx; (rho, q)."""
         return self.rhs(hub, eta, deta, idx)
+
+    def rebase(self) -> None:
+        """Rebase the samples that are due (`rebase`) at the current state: their coordinates, rho
+        and the low modes' split move to the new modes; the propagators, the chord Jacobians and
+        the probe rows that held the old ones are dropped, and the next step starts without a past
+        value of rho (its predictor is constant, its stiff modes take rho linear)."""
+        st = self.state
+        idx = self.rebasing.due(self.system, self.eta, ~st.records.failed)
+        if not idx.size:
+            return
+        self._apply_jump()
+        low, hist, k = st.low, st.history, self.k
+        r0 = hist.r0[idx].copy()
+        r0[:, :k] -= low.shift[idx] * self.eta[idx, :k]  # the low modes' split, taken out of rho
+        xi, dxi, r0, sel = self.rebasing.rebase(self.model, self.system, idx, self.eta[idx], self.deta[idx], r0)
+        if not sel.size:
+            return
+        hist.r0 = hist.r0.copy()
+        hist.r0[idx] = np.where(np.isin(idx, sel)[:, None], r0, hist.r0[idx])
+        hist.has_prev[sel] = False
+        self.eta[idx], self.deta[idx] = xi, dxi
+        part = self.model if self.model.S == 1 else self.model.take(sel)
+        low.g1[sel] = stiffening(part, ModalSystem(*(a[sel] for a in self.system)), k, geometric=False) - 1.0
+        low.shift[sel] = 0.0
+        self.invalidate_jacobians(sel)
+        self.refresh_probes(sel)
+        self.props.clear()
+        self.dense.clear()
+        if self._kernel is not None:
+            self._kernel.refresh()
 
     # -- the hub law ----------------------------------------------------------------------------
     def _hub(self, t, side: str, idx=None):
@@ -316,6 +354,8 @@ class Stepper:
             T1 = t_target if i == n_steps - 1 else t_start + (i + 1) * self.h
             k_end = K if not K or out_times[-1] <= T1 + eps else int(np.searchsorted(out_times, T1 + eps, side="right"))
             win = Window(out, out_times, range(k_next, k_end), eps)
+            if self.rebasing is not None:
+                self.rebase()
             if not bps.size or not ((bps > self.t + eps) & (bps <= T1 + eps)).any():
                 self._uniform_step(T1, win)  # no breakpoint in this step for any sample: the common case
             else:

@@ -54,8 +54,10 @@ class CompiledStepper:
         max_fixed_point: int,
         rtol: float,
         max_newton: int,
+        rebasing=None,
     ):
         self.model, self.system, self.props, self.dense = model, system, props, dense
+        self.rebasing = rebasing  # a solver.rebase.Rebasing, or None
         self.max_fixed_point, self.rtol, self.max_newton = max_fixed_point, rtol, max_newton
         self.constants = None  # the step's constant arrays, contiguous (`_constants`)
         self.cache: dict[float, tuple] = {}  # the high modes' propagators per step length
@@ -86,6 +88,7 @@ class CompiledStepper:
                     contiguous(s.fT),
                     contiguous(s.Ghat),
                     contiguous(s.Phi),
+                    *_rebased_group(self.rebasing, s.omega.shape[0]),
                 ),
                 force=(
                     bool(m.nonlinear),
@@ -258,6 +261,14 @@ class CompiledStepper:
             probes.P,
             probes.vel,
         )
+
+
+def _rebased_group(rebasing, B: int) -> tuple:
+    """The modal group's tail (N, eta2, rebased) of the rebased modes (solver.rebase), or none
+    rebased, with empty arrays of the same types."""
+    if rebasing is None:
+        return (np.zeros((1, 1, 1)), np.zeros(B), np.zeros(B, bool))
+    return (contiguous(rebasing.N), contiguous(rebasing.base.rayleigh[:, 1]), rebasing.on.copy())
 
 
 def _rotary_group(model: BeamModel) -> tuple:

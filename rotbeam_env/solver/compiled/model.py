@@ -5,7 +5,9 @@ energy at a point: `strain`; the propagator of one mode: `propagator`; the LU fa
 Each function mirrors a numpy reference named in its docstring (tests/solver/test_kernels.py compares
 whole runs). Arguments come in groups (tuples of arrays, as `bridge` packs them):
 
-    modal = (omega, c, fA, fT, Ghat, Phi)   the modal system: (B, n) x 4, (B, n, n), (B, nf, n)
+    modal = (omega, c, fA, fT, Ghat, Phi, N, eta2, rebased)   the modal system: (B, n) x 4,
+            (B, n, n), (B, nf, n); and the rebased modes' term N (xi + eta2 xi') of rho
+            (solver.rebase): N (B, n, n), eta2 (B,) [s], rebased (B,) (N is read only there)
     force = (nonlinear, quartic, idx, C, consts, weights, nq_avg, corot, rotary)   the non-linear
             internal force: flags, the strain rows (P, m) and (S, P, 4, m), the section constants
             (S, 5), the point weights (P,), 0 or the points per element when the membrane strain is
@@ -47,7 +49,7 @@ def _dot(a, b, n):
 def rho_sample(bi, w, acc, eta, deta, modal, force, shift, sec, r, q, f, g):
     """r (n,) = rho of sample bi at (eta, eta') under psi' = w, psi'' = acc; q (nf,) = Phi eta
     (scratch f (nf,), g (4,))."""
-    _, _, fA, fT, Ghat, Phi = modal
+    fA, fT, Ghat, Phi = modal[2], modal[3], modal[4], modal[5]
     n = eta.shape[0]
     if w != 0.0 or acc != 0.0:
         for j in range(n):  # Ghat's argument, once (f is free until the point loop; nf >= n)
@@ -75,6 +77,12 @@ def rho_sample(bi, w, acc, eta, deta, modal, force, shift, sec, r, q, f, g):
                 r[i] -= row[i] * fj
     for i in range(shift.shape[1]):
         r[i] += shift[bi, i] * eta[i]
+    if modal[8][bi]:  # a rebased sample: N (xi + eta2 xi')
+        N, e2 = modal[6], modal[7][bi]
+        for j in range(n):
+            f[j] = eta[j] + e2 * deta[j]
+        for i in range(n):
+            r[i] += _dot(N[bi, i], f, n)
 
 
 @_jit(inline=True)
@@ -124,7 +132,7 @@ def jump_sample(bi, before, after, modal, rotary, sec, eta, deta, r0, r_prev):
     to r0 and r_prev (B, n) in place (rho.ModalRHS.hub_jump); with the rotary group on, the
     softening's jump is (psi1'^2 - psi0'^2) (I - Ihat) eta."""
     (w0, a0), (w1, a1) = before, after
-    _, _, fA, fT, Ghat, Phi = modal
+    fA, fT, Ghat, Phi = modal[2], modal[3], modal[4], modal[5]
     n = eta.shape[1]
     dw2, da, dw = w1**2 - w0**2, a1 - a0, w1 - w0
     z = np.zeros(n)  # Ihat eta dw2 = Phi^T (dw2 R q)
@@ -206,6 +214,14 @@ def jacobian(bi, w, acc, We, Wd, q, modal, force, shift, sec, J):
                 for j in range(bnd[i, 0], bnd[i, 1]):
                     K[i, j] += w * w * R[sec, i, j]
         D -= _projected(K, Phi, bi)
+    if modal[8][bi]:  # a rebased sample: d/d eta and d/d eta' of N (xi + eta2 xi')
+        N, e2 = modal[6], modal[7][bi]
+        for i in range(n):
+            for j in range(n):
+                D[i, j] += N[bi, i, j]
+                J[i, j] = -D[i, j] * We[j] - (w * Ghat[bi, i, j] + e2 * N[bi, i, j]) * Wd[j]
+            J[i, i] += 1.0
+        return
     for i in range(n):
         for j in range(n):
             J[i, j] = -D[i, j] * We[j] - w * Ghat[bi, i, j] * Wd[j]

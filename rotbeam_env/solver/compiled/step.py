@@ -134,7 +134,7 @@ def _fixed_point(bi, sec, w, acc, rtol, max_fp, eq, r1, work):
     are not small: Newton, from the predictor. eq = (wts, modal, force, shift): the end-of-step
     equation, of the sample's section sec; work = (r, q, f, g, e1, d1)."""
     wts, modal, force, shift = eq
-    omega, _, fA, fT, Ghat, Phi = modal
+    omega = modal[0]
     We, Wd, be, bd, _ = wts
     r, q, f, g, e1, d1 = work
     n = r.shape[0]
@@ -238,7 +238,7 @@ def _newton(bi, sec, w, acc, eq, rs, r1, LU, piv, LU_ok, rtol, max_newton, work)
     Newton astray); a residual already below the tolerance is not "worse" (rounding)."""
     wts, modal, force, shift = eq
     We, Wd, be, bd, _ = wts
-    omega, _, fA, fT, Ghat, Phi = modal
+    omega, Phi = modal[0], modal[5]
     r, q, f, g, e1, d1 = work
     n, nf = rs.shape[0], Phi.shape[1]
     qt = np.empty(nf)
@@ -312,7 +312,7 @@ def _step(step, hub, modal, force, high, state, history, low, chord, records, re
     may step disjoint ranges of one batch."""
     tau, t0, rtol, max_fp, max_newton, too_far, per_sample = step
     w0, w1, a1 = hub
-    omega, c, _, _, _, Phi = modal
+    c, Phi = modal[1], modal[5]
     eta, deta = state
     r0, r_prev, tau_prev, has_prev = history
     shift, g1 = low
