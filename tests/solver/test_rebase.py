@@ -2,8 +2,8 @@
 
 A rebase only changes coordinates: the physical state and its acceleration stay, to rounding. In
 free vibration from a static tip deflection of 5 % of L on a slender co-rotational arm, where the
-undeformed modes' split breaks down, the rebased step converges to Radau at second order, and the
-compiled path equals the numpy one. A sample that never rebases is the
+undeformed modes' split breaks down, the rebased step converges to Radau at second order, keeps the
+undamped energy, and the compiled path equals the numpy one. A sample that never rebases is the
 same as in a run without rebasing.
 """
 
@@ -14,6 +14,7 @@ import pytest
 
 from rotbeam_env import simulate
 from rotbeam_env.config import ConfigError, load_config
+from rotbeam_env.fem.model import nonlinear_energy, stiffness
 from rotbeam_env.laws import make_law
 from rotbeam_env.reference import radau, static_tip_deflection
 from rotbeam_env.solver.compiled.jit import AVAILABLE
@@ -114,6 +115,30 @@ def test_rebased_step_converges_at_large_deflection(five_percent):
         err[h] = np.abs(tip - ref).max() / np.abs(ref).max()
     assert err[0.0025] < 2e-3
     assert np.log2(err[0.005] / err[0.0025]) > 1.5
+
+
+def test_rebased_step_keeps_the_undamped_energy():
+    """Undamped free vibration from 5 % of L for 1 s at 5 ms steps: kinetic + strain energy constant
+    to 5e-3, where the undeformed modes' step diverges."""
+    config, model = _arm("damping.zeta=[0, 0]")
+    q0 = static_tip_deflection(config, model, 0.05 * config.beam.length)
+    K = stiffness(model, *simulate.springs(config, model))[0]
+    drift = {}
+    for angle in (ANGLE, None):
+        st = _released(config, model, q0, 0.005, angle)
+
+        def energy():
+            q = st.eta @ st.system.Phi[0].T  # (mass-normalised modes: the kinetic energy is |eta'|^2 / 2)
+            return 0.5 * (st.deta**2).sum() + 0.5 * q[0] @ K @ q[0] + nonlinear_energy(model, q)[0]
+
+        E0 = energy()
+        E = [E0]
+        for k in range(1, 201):
+            st.advance(0.005 * k)
+            E.append(energy())
+        drift[angle] = np.nanmax(np.abs(np.array(E) - E0)) / E0 if not st.failed.any() else np.inf
+    assert drift[ANGLE] <= 5e-3
+    assert drift[None] > 1.0
 
 
 def test_a_sample_that_never_rebases_is_unchanged(five_percent):
