@@ -6,7 +6,8 @@ tip load, solved by Newton under displacement control, so that every mode starts
 vibrates for 4 s with the hub at rest. Prints a Markdown table of max |tip_v - ref| / max |ref| for
 several tip deflections (per cent of L) and steps, against Radau (rtol 1e-8), in the undeformed modes
 and with the modes rebased on the deformed state's tangent (`integrator.rebase_angle`); "fails"
-where the end-of-step solve fails. docs/integrator.md quotes the table.
+where the end-of-step solve fails. Then the same for the env's hardest slew: 2 rad in 1.2 times the
+minimum time with a 0.4 kg payload, at the steps of 10 ms and more. docs/integrator.md quotes both.
 
     ROTBEAM_KERNEL=numpy python benchmarks/large_deflection.py [--deflections 1 2 3.5 5 7.5 10]
         [--steps 2 5 10 20] [--rebase-angle 0.005]
@@ -63,6 +64,34 @@ def release(config, q0: np.ndarray, h: float, t: np.ndarray, rebase_angle=None) 
     return tip, bool(st.failed.any())
 
 
+def slew_table(angles, steps, payload: float = 0.4, psi0: float = 2.0, ratio: float = 1.2) -> None:
+    """The bang-bang slew of SlewPayload-v0's hardest corner: payload `payload` [kg] (J_p = m_p k^2,
+    k = 0.035 m), `psi0` [rad] in `ratio` times the minimum time at 2 rad/s^2, 2 s of settling after;
+    max |tip_v - ref| / max |ref| against Radau (rtol 1e-8), at the env's end-of-step tolerance (1e-4)."""
+    T = ratio * 2.0 * np.sqrt(psi0 / 2.0)
+    law = make_law("bangbang", psi0=psi0, T=T)
+    base = ARM[:-1] + [f"payload.mass={payload}", f"payload.inertia={payload * 0.035**2}", "integrator.rtol=1e-4"]
+    t_end, dt = T + 2.0, 0.01
+    t = dt * np.arange(1, round(t_end / dt) + 1)
+    ref = radau(load_config(overrides=base), law, t_end, t, rtol=1e-8)["tip_v"]
+    print(
+        f"\nBang-bang slew of {psi0:g} rad in {T:.2f} s with a {payload:g} kg payload: "
+        f"peak tip deflection {100 * np.abs(ref).max() / 3.5:.1f} % of L\n"
+    )
+    print("| modes | " + " | ".join(f"{h:g} ms" for h in steps) + " |")
+    print("|---|" + "---|" * len(steps))
+    for angle in [None, *angles]:
+        cells = []
+        for h in steps:
+            extra = [f"integrator.dt={h / 1e3}"] + ([] if angle is None else [f"integrator.rebase_angle={angle}"])
+            run = simulate.simulate(load_config(overrides=base + extra), law, t_end, dt)
+            tip = run.tip_v[1:, 0]
+            fine = not run.failed[0]
+            cells.append(f"{np.max(np.abs(tip - ref)) / np.max(np.abs(ref)):.1e}" if fine else "fails")
+        label = "undeformed" if angle is None else f"rebased past {angle:g} rad"
+        print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument(
@@ -73,7 +102,7 @@ def main(argv=None) -> None:
         "--rebase-angle",
         type=float,
         nargs="+",
-        default=[0.005],
+        default=[0.02, 0.005],
         help="integrator.rebase_angle values [rad] to tabulate beside the undeformed modes",
     )
     args = ap.parse_args(argv)
@@ -97,6 +126,7 @@ def main(argv=None) -> None:
             label = "undeformed" if angle is None else f"rebased past {angle:g} rad"
             print(f"| {pct:g} % | {label} | " + " | ".join(cells) + " |", flush=True)
     print("\nRadau (rtol 1e-8) wall time per deflection: " + ", ".join(f"{w:.1f} s" for w in walls))
+    slew_table(args.rebase_angle, [h for h in args.steps if h >= 10.0])
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ DEFAULT_LAW_PARAMS = {
     "eq38": {"A": 5.0},
     "eq39": {"psi0": 2.0, "T0": 2.0},
     "cycloidal": {"psi0": 2.0, "T0": 2.0},
+    "bangbang": {"psi0": 2.0, "T": 2.0},
     "spinup": {"omega_s": 6.0, "t_s": 15.0},
     "constant": {"omega": 1.0},
 }

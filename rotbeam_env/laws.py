@@ -185,6 +185,33 @@ class _RestToRest(Law):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class BangBang(Law):
+    """Rest-to-rest in T: psi_ddot = +A on [0, T/2), -A on [T/2, T), 0 after, A = 4 psi0 / T^2 (the
+    minimum-time slew at that acceleration); psi(T) = psi0."""
+
+    name: ClassVar[str] = "bangbang"
+    param_names: ClassVar[tuple[str, ...]] = ("psi0", "T")
+    rules: ClassVar[tuple[str, ...]] = ("positive", "positive")
+    psi0: np.ndarray  # slew angle [rad], (B,)
+    T: np.ndarray  # manoeuvre time [s], (B,)
+
+    def _evaluate(self, t, side):
+        A, h = 4.0 * self.psi0 / self.T**2, 0.5 * self.T
+        tc = np.clip(t, 0.0, self.T)
+        r = np.maximum(tc - h, 0.0)
+        psi = 0.5 * A * (tc**2 - 2.0 * r**2)
+        psi_dot = A * (tc - 2.0 * r)
+        steps = reached(t, 0.0, side) * 1.0 - 2.0 * reached(t, h, side) + reached(t, self.T, side)
+        return psi, psi_dot, A * steps
+
+    def breakpoints(self):
+        return np.stack([0.5 * self.T, self.T], -1)
+
+    def end_of_manoeuvre(self):
+        return self.T.copy()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class SmoothRule(_RestToRest):
     """Eq. 39: psi_dot = (psi0 pi / 2 T0) [sin(pi t/T0) - sin(2 pi t/T0)/2].
 
@@ -327,7 +354,7 @@ class ConstantAcceleration(Law):
 
 
 LAWS: dict[str, type[Law]] = {
-    c.name: c for c in (StepAcceleration, SmoothRule, Cycloidal, SpinUp, ConstantSpeed, ConstantAcceleration)
+    c.name: c for c in (StepAcceleration, BangBang, SmoothRule, Cycloidal, SpinUp, ConstantSpeed, ConstantAcceleration)
 }
 
 

@@ -281,7 +281,7 @@ def test_law_from_spec_broadcasts():
         (
             "eq99",
             {},
-            "unknown rotation law 'eq99': known laws are \\['constant', 'cycloidal', 'eq38', 'eq39', 'hold', 'spinup'\\]",
+            "unknown rotation law 'eq99': known laws are \\['bangbang', 'constant', 'cycloidal', 'eq38', 'eq39', 'hold', 'spinup'\\]",
         ),
         ("eq39", {"psi0": 1.0, "T0": -1.0}, "law eq39: T0 = -1.0 is not admissible: must be a finite number > 0"),
         ("eq39", {"psi0": 1.0}, "law eq39: missing parameter 'T0'"),
@@ -313,7 +313,7 @@ def test_bad_evaluate_arguments():
     with pytest.raises(ValueError):
         law.evaluate(np.ones(2))
     assert make_law("constant", omega=-2.0).evaluate(1.0)[0][0] == -2.0  # negative speed is admissible
-    assert sorted(LAWS) == ["constant", "cycloidal", "eq38", "eq39", "hold", "spinup"]
+    assert sorted(LAWS) == ["bangbang", "constant", "cycloidal", "eq38", "eq39", "hold", "spinup"]
 
 
 def test_hold_law_is_the_constant_acceleration_polynomial():
@@ -380,3 +380,27 @@ def test_rates_equal_evaluate(name, params):
             w1, a1 = law.rates(t, side)
             np.testing.assert_allclose(w1, w, rtol=1e-14, atol=1e-15)
             np.testing.assert_allclose(a1, a, rtol=1e-14, atol=1e-15)
+
+
+def test_bangbang_is_the_minimum_time_slew():
+    """psi(T) = psi0 at rest, psi(T/2) = psi0/2 at the peak rate 2 psi0 / T, |psi''| = 4 psi0 / T^2; the
+    one-sided accelerations at T/2 and T; psi_dot is the time derivative of psi (central differences)."""
+    law = make_law("bangbang", psi0=[2.0, 0.5], T=[2.4, 1.0])
+    psi0, T = np.array([2.0, 0.5]), np.array([2.4, 1.0])
+    psi, w, a = law.evaluate(T)
+    np.testing.assert_allclose(psi, psi0, rtol=1e-14)
+    np.testing.assert_allclose(w, 0.0, atol=1e-14)
+    psi, w, _ = law.evaluate(T / 2)
+    np.testing.assert_allclose(psi, psi0 / 2, rtol=1e-14)
+    np.testing.assert_allclose(w, 2 * psi0 / T, rtol=1e-14)
+    A = 4 * psi0 / T**2
+    np.testing.assert_allclose(law.evaluate(T / 2, side="left")[2], A)
+    np.testing.assert_allclose(law.evaluate(T / 2, side="right")[2], -A)
+    np.testing.assert_allclose(law.evaluate(T, side="left")[2], -A)
+    np.testing.assert_allclose(law.evaluate(T, side="right")[2], 0.0)
+    t = np.linspace(0.05, 2.3, 40)[:, None]
+    d = 1e-6
+    np.testing.assert_allclose(
+        law.evaluate(t)[1], (law.evaluate(t + d)[0] - law.evaluate(t - d)[0]) / (2 * d), atol=1e-6
+    )
+    np.testing.assert_allclose(law.breakpoints(), np.stack([T / 2, T], -1))

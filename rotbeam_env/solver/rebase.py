@@ -49,6 +49,7 @@ class Rebasing:
         self.rows = np.flatnonzero(model.free % assembly.DOFS_PER_NODE == assembly.THETA)
         self.theta_b = np.zeros((B, self.rows.size))
         self.count = 0  # rebases so far, all samples
+        self.last_start = None  # (t, eta, eta') at the start of the last step (`Stepper.advance`)
 
     def reset(self, idx, system: ModalSystem) -> None:
         """Samples idx are new plants at rest (`system` of len(idx) samples) in their undeformed modes."""
@@ -71,16 +72,21 @@ class Rebasing:
         e2 = self.base.rayleigh[sl, 1][:, None]
         return matvec(self.N[sl], eta + e2 * deta)
 
-    def rebase(self, model: BeamModel, system: ModalSystem, idx, eta, deta, r0):
+    def rebase(self, model: BeamModel, system: ModalSystem, idx, eta, deta, r0, past=None):
         """Rebase samples idx at their state (eta, eta') and rho r0 = rho(state) (len(idx), n) each,
         in their current bases and without the low modes' split: `system`'s rows, N and V in place.
-        Returns (xi, xi', rho) in the new bases and the samples rebased: those whose tangent is
-        positive definite (a buckling one keeps its basis, and its rows come back unchanged)."""
+        `past` = (r_prev, eta_prev, eta_prev'): rho at the last step's start and that state, rewritten
+        too (rho's past value in the new split needs the state it was taken at: N couples it).
+        Returns (xi, xi', rho, rho's past value or None) in the new bases and the samples rebased:
+        those whose tangent is positive definite (a buckling one keeps its basis and its rows)."""
         b = self.base
         e1, e2 = b.rayleigh[idx, 0][:, None], b.rayleigh[idx, 1][:, None]
-        V0 = self.V[idx]
+        V0, N0 = self.V[idx], self.N[idx]
         eta0, deta0 = matvec(V0, eta), matvec(V0, deta)  # the undeformed modes' coordinates
-        rho0 = matvec(V0, r0 - matvec(self.N[idx], eta + e2 * deta))  # rho_0 at this state
+        rho0 = matvec(V0, r0 - matvec(N0, eta + e2 * deta))  # rho_0 at this state
+        if past is not None:
+            s_prev = past[1] + e2 * past[2]
+            rho0_prev, s0_prev = matvec(V0, past[0] - matvec(N0, s_prev)), matvec(V0, s_prev)
         q = matvec(b.Phi[idx], eta0)
         part = model if model.S == 1 else model.take(idx)
         J = tangent(part, q, b.Phi[idx])  # Phi_0^T K_nl(q) Phi_0, (len(idx), n, n)
@@ -103,6 +109,10 @@ class Rebasing:
         N = 0.5 * (N + np.swapaxes(N, -1, -2))
         xi, dxi = matvec(Vt, eta0), matvec(Vt, deta0)
         rho = matvec(Vt, rho0) + matvec(N, xi + e2 * dxi)
+        rho_prev = None
+        if past is not None:
+            rho_prev = matvec(Vt, rho0_prev) + matvec(N, matvec(Vt, s0_prev))
+            rho_prev = np.where(~ok[:, None], past[0], rho_prev)
         sel, V, Vt, N, lam = idx[ok], V[ok], Vt[ok], N[ok], lam[ok]
         system.omega[sel] = np.sqrt(lam)
         system.c[sel] = e1[ok] + e2[ok] * lam
@@ -115,4 +125,4 @@ class Rebasing:
         self.theta_b[sel] = q[ok][:, self.rows]
         self.count += sel.size
         keep = ~ok[:, None]
-        return np.where(keep, eta, xi), np.where(keep, deta, dxi), np.where(keep, r0, rho), sel
+        return np.where(keep, eta, xi), np.where(keep, deta, dxi), np.where(keep, r0, rho), rho_prev, sel

@@ -168,24 +168,38 @@ class Stepper:
         return self.rhs(hub, eta, deta, idx)
 
     def rebase(self) -> None:
-        """Rebase the samples that are due (`rebase`) at the current state: their coordinates, rho
-        and the low modes' split move to the new modes; the propagators, the chord Jacobians and
-        the probe rows that held the old ones are dropped, and the next step starts without a past
-        value of rho (its predictor is constant, its stiff modes take rho linear)."""
+        """Rebase the samples that are due (`rebase`) at the current state: their coordinates, rho,
+        its past value and the low modes' split move to the new modes; the propagators, the chord
+        Jacobians and the probe rows that held the old ones are dropped. A sample whose last step
+        was split (a breakpoint, a retry) has no past state to rewrite rho's past value with, and
+        its next step starts without one (a constant predictor, rho linear on its stiff modes)."""
         st = self.state
         idx = self.rebasing.due(self.system, self.eta, ~st.records.failed)
         if not idx.size:
             return
         self._apply_jump()
         low, hist, k = st.low, st.history, self.k
-        r0 = hist.r0[idx].copy()
-        r0[:, :k] -= low.shift[idx] * self.eta[idx, :k]  # the low modes' split, taken out of rho
-        xi, dxi, r0, sel = self.rebasing.rebase(self.model, self.system, idx, self.eta[idx], self.deta[idx], r0)
+        split = np.zeros((idx.size, self.n))
+        split[:, :k] = low.shift[idx] * self.eta[idx, :k]  # the low modes' split, taken out of rho
+        r0, rp = hist.r0[idx] - split, hist.r_prev[idx] - split
+        last = self.rebasing.last_start
+        whole = hist.has_prev[idx].copy()
+        if last is None:
+            whole[:] = False
+        else:  # rho's past value was taken at the last step's start: that step was not split
+            whole &= np.abs(last[0] + hist.tau_prev[idx] - self.t) <= 1e-9 * max(self.h, abs(self.t))
+        past = (rp, last[1][idx], last[2][idx]) if last is not None else None
+        xi, dxi, r0, rp, sel = self.rebasing.rebase(
+            self.model, self.system, idx, self.eta[idx], self.deta[idx], r0, past
+        )
         if not sel.size:
             return
-        hist.r0 = hist.r0.copy()
-        hist.r0[idx] = np.where(np.isin(idx, sel)[:, None], r0, hist.r0[idx])
-        hist.has_prev[sel] = False
+        done = np.isin(idx, sel)
+        hist.r0, hist.r_prev = hist.r0.copy(), hist.r_prev.copy()
+        hist.r0[idx] = np.where(done[:, None], r0, hist.r0[idx])
+        if rp is not None:
+            hist.r_prev[idx] = np.where(done[:, None], rp, hist.r_prev[idx])
+        hist.has_prev[idx] = np.where(done, whole, hist.has_prev[idx])
         self.eta[idx], self.deta[idx] = xi, dxi
         part = self.model if self.model.S == 1 else self.model.take(sel)
         low.g1[sel] = stiffening(part, ModalSystem(*(a[sel] for a in self.system)), k, geometric=False) - 1.0
@@ -195,7 +209,7 @@ class Stepper:
         self.props.clear()
         self.dense.clear()
         if self._kernel is not None:
-            self._kernel.refresh()
+            self._kernel.refresh_modal()
 
     # -- the hub law ----------------------------------------------------------------------------
     def _hub(self, t, side: str, idx=None):
@@ -356,6 +370,7 @@ class Stepper:
             win = Window(out, out_times, range(k_next, k_end), eps)
             if self.rebasing is not None:
                 self.rebase()
+                self.rebasing.last_start = (self.t, self.eta.copy(), self.deta.copy())
             if not bps.size or not ((bps > self.t + eps) & (bps <= T1 + eps)).any():
                 self._uniform_step(T1, win)  # no breakpoint in this step for any sample: the common case
             else:

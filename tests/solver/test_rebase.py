@@ -127,7 +127,7 @@ def test_rebased_step_keeps_the_undamped_energy():
     for angle in (ANGLE, None):
         st = _released(config, model, q0, 0.005, angle)
 
-        def energy():
+        def energy(st=st):
             q = st.eta @ st.system.Phi[0].T  # (mass-normalised modes: the kinetic energy is |eta'|^2 / 2)
             return 0.5 * (st.deta**2).sum() + 0.5 * q[0] @ K @ q[0] + nonlinear_energy(model, q)[0]
 

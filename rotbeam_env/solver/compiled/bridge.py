@@ -81,15 +81,7 @@ class CompiledStepper:
                 [np.broadcast_to(np.asarray(a, float).reshape(-1), (m.S,)) for a in (k.EA, k.EI, k.EI4, k.GA, k.GI)], -1
             )
             self.constants = dict(
-                modal=(
-                    contiguous(s.omega),
-                    contiguous(s.c),
-                    contiguous(s.fA),
-                    contiguous(s.fT),
-                    contiguous(s.Ghat),
-                    contiguous(s.Phi),
-                    *_rebased_group(self.rebasing, s.omega.shape[0]),
-                ),
+                modal=self._modal_group(),
                 force=(
                     bool(m.nonlinear),
                     bool(m.quartic),
@@ -106,6 +98,25 @@ class CompiledStepper:
             )
             _contiguous_state(state)
         return self.constants
+
+    def refresh_modal(self) -> None:
+        """Re-pack the modal group and forget the propagators (the modal rows changed, the model
+        did not: a rebase, `solver.rebase`)."""
+        if self.constants is not None:
+            self.constants["modal"] = self._modal_group()
+        self.cache.clear()
+
+    def _modal_group(self) -> tuple:
+        s = self.system
+        return (
+            contiguous(s.omega),
+            contiguous(s.c),
+            contiguous(s.fA),
+            contiguous(s.fT),
+            contiguous(s.Ghat),
+            contiguous(s.Phi),
+            *_rebased_group(self.rebasing, s.omega.shape[0]),
+        )
 
     def _high_propagators(self, tau: float) -> tuple:
         """The propagators (E (B, 4, n), P0, P2 (B, n, 2)) and curvature weights (B, n, 2) over tau of
