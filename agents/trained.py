@@ -165,5 +165,5 @@ def slew_flexible_ppo(config: EnvConfig) -> TrainedPolicy:
 
 
 def slew_payload_recurrentppo(config: EnvConfig) -> TrainedPolicy:
-    """Residual RecurrentPPO (an LSTM) on the LQR baseline, trained on rotbeam_env/SlewPayload-v0 (shipped)."""
+    """Residual RecurrentPPO (an LSTM) on the LQR baseline, trained on rotbeam_env/SlewPayload-v1 (shipped)."""
     return load_policy(shipped("slew_payload_recurrentppo"), config)

@@ -1,13 +1,13 @@
-"""The learned policy against the baselines on held-out episodes: SlewFlexible-v0 (default) or SlewPayload-v0.
+"""The learned policy against the baselines on held-out episodes: SlewFlexible-v0 (default) or SlewPayload-v1.
 
     python benchmarks/agent.py [--policy agents/trained_policies/slew_flexible_ppo] [--episodes 400] [--out results/agent]
-    python benchmarks/agent.py --env rotbeam_env/SlewPayload-v0 [--also RUN ...] [--cache results/agent_cache]
+    python benchmarks/agent.py --env rotbeam_env/SlewPayload-v1 [--also RUN ...] [--cache results/agent_cache]
 
 SlewFlexible-v0: prints Markdown tables (docs/agents.md): every metric per policy with 95 % intervals,
 the residual RMS ratio to the best of Eq. 39, cycloidal and ZVD, and the same on an environment
 whose random parameters have twice their dispersions (out of the training distribution).
 
-SlewPayload-v0: the policy against the payload-blind baselines (zvd,
+SlewPayload-v1: the policy against the payload-blind baselines (zvd,
 zvdd, ei, si, lqr, mpc) and the privileged mpc-oracle, with settling times, success and constraint
 violations, paired differences against the best blind baseline and the oracle, the goal check, and
 an out-of-distribution table (payloads of 0.4-0.6 kg, beyond the training range).
@@ -31,7 +31,7 @@ from rotbeam_env.envs.config import load_env_config  # noqa: E402
 from rotbeam_env.evaluate import evaluate  # noqa: E402
 
 ENV = "rotbeam_env/SlewFlexible-v0"
-PAYLOAD_ENV = "rotbeam_env/SlewPayload-v0"
+PAYLOAD_ENV = "rotbeam_env/SlewPayload-v1"
 BASELINES = ("eq39", "cycloidal", "zvd")  # the comparison set of docs/agents.md
 EXTRA = ("zv", "lqr")
 
@@ -86,7 +86,7 @@ def main(argv=None) -> int:
         "--seed", type=int, default=2_000_000, help="held-out seeds (training: small; its evaluation: 1e6+)"
     )
     ap.add_argument("--out", default=str(ROOT / "results" / "agent"))
-    ap.add_argument("--cache", default=None, metavar="DIR", help="reuse evaluations saved there (SlewPayload-v0)")
+    ap.add_argument("--cache", default=None, metavar="DIR", help="reuse evaluations saved there (SlewPayload-v1)")
     args = ap.parse_args(argv)
     if args.env == PAYLOAD_ENV:
         return run_payload(args)
@@ -108,14 +108,14 @@ def main(argv=None) -> int:
     return 0
 
 
-# -- SlewPayload-v0 ------------------------------------------------------------------------------------
+# -- SlewPayload-v1 ------------------------------------------------------------------------------------
 BLIND = ("zvd", "zvdd", "ei", "si", "lqr", "mpc")  # payload-blind baselines
 ORACLE = "mpc-oracle"  # privileged: the drawn plant of each episode (an upper bound, not a competitor)
 GOAL = 0.7  # the learned residual RMS at most GOAL x the best blind baseline's
 
 
 def payload_ood(low: float = 0.4, high: float = 0.6):
-    """SlewPayload-v0 with payloads m_p ~ U[low, high] kg (the training range is U[0, 0.4])."""
+    """SlewPayload-v1 with payloads m_p ~ U[low, high] kg (the training range is U[0, 0.4])."""
     import yaml
 
     from rotbeam_env.envs.config import ENV_CONFIG_DIR

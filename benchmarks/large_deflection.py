@@ -19,26 +19,23 @@ import argparse
 import time
 
 import numpy as np
+import yaml
 
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
+from rotbeam_env.envs.config import ENV_CONFIG_DIR
 from rotbeam_env.fem.modal import modal_system
 from rotbeam_env.laws import make_law
 from rotbeam_env.reference import radau, static_tip_deflection
 from rotbeam_env.solver.stepper import Stepper
 
-#: The plant of configs/envs/slew_payload.yaml without its payload.
+#: The plant of configs/envs/slew_payload.yaml without its payload: its plant overrides but the
+#: integrator's and the payload's, and the end-of-step solve to 1e-6
 ARM = [
-    "beam.length=3.5",
-    "beam.hub_radius=0.35",
-    "beam.elements=6",
-    "model.strain=corotational",
-    "section.width=0.01",
-    "section.height=0.03",
-    "section.wall=0.001",
-    "section.layup=[0, 0]",
-    "integrator.rtol=1.0e-6",
-]
+    k
+    for k in yaml.safe_load((ENV_CONFIG_DIR / "slew_payload.yaml").read_text(encoding="utf-8"))["plant"]["set"]
+    if not k.startswith(("integrator.", "payload."))
+] + ["integrator.rtol=1.0e-6"]
 T_END, DT_OUT = 4.0, 0.02
 
 

@@ -12,7 +12,8 @@ Prints, in one run, the peak tip lag in the rotating frame (the most negative v(
     unless told otherwise);
   * rotbeam_env at its defaults (`rotbeam simulate configs/kane.yaml --law spinup --law-param omega_s=6
     --law-param t_s=15 --t-end 20`: the co-rotational energy, 20 elements, 10 ms steps, the config's trace
-    of damping), at the peer's 10 elements, and the moderate-rotation `full` energy at the defaults for contrast;
+    of damping), at the peer's 10 elements (10 and 20 ms steps), and the moderate-rotation `full` energy at
+    the defaults for contrast;
 and the ratios of wall times and the peaks' relative errors against the reference.
 
     python benchmarks/peer.py [--peer-elements 10] [--peer-step 5e-3] [--repeat 3]
@@ -151,6 +152,7 @@ def main(argv=None) -> None:
     for strain, over, name in (
         ("corotational", (), "defaults (20 el, 10 ms)"),
         ("corotational", ("beam.elements=10",), "10 el, 10 ms"),
+        ("corotational", ("beam.elements=10", "integrator.dt=0.02"), "10 el, 20 ms"),
         ("full", (), "defaults (20 el, 10 ms)"),
     ):
         res = [ours(strain, *over) for _ in range(args.repeat)]

@@ -122,3 +122,22 @@ rotbeam_env/SlewPayload-v0:
   use_sde: true
   sde_sample_freq: 16
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+
+# The same on SlewPayload-v1 (rebased modes at large deflection).
+rotbeam_env/SlewPayload-v1:
+  n_envs: 16
+  n_timesteps: !!float 1.2e6
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.999
+  gae_lambda: 0.98
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  use_sde: true
+  sde_sample_freq: 16
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"

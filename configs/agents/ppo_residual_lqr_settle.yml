@@ -36,3 +36,29 @@ rotbeam_env/SlewPayload-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"
+
+# The same on SlewPayload-v1 (rebased modes at large deflection).
+rotbeam_env/SlewPayload-v1:
+  n_envs: 16
+  n_timesteps: !!float 6e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  frame_stack: 16
+  settle_vibration: 100.0
+  env_kwargs:
+    config:
+      reward: {vibration: 1.0, position: 18906.0, rate: 234.0, effort: 0.01, divergence: 100.0, final: 1000000.0, termination: bound}
+  env_wrapper:
+    - agents.residual.ResidualAction:
+        base: lqr
+        scale: 0.2
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-2.0, net_arch=dict(pi=[128, 128], vf=[128, 128]))"

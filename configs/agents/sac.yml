@@ -106,3 +106,19 @@ rotbeam_env/SlewPayload-v0:
   train_freq: 4
   gradient_steps: 8
   policy_kwargs: "dict(log_std_init=-1.0, net_arch=[128, 128])"
+
+# The same on SlewPayload-v1 (rebased modes at large deflection).
+rotbeam_env/SlewPayload-v1:
+  n_envs: 16
+  n_timesteps: !!float 4e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  learning_rate: !!float 3e-4
+  buffer_size: 600000
+  batch_size: 256
+  learning_starts: 8000
+  gamma: 0.995
+  tau: 0.005
+  train_freq: 4
+  gradient_steps: 8
+  policy_kwargs: "dict(log_std_init=-1.0, net_arch=[128, 128])"

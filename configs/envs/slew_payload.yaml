@@ -1,4 +1,4 @@
-# rotbeam_env/SlewPayload-v0: large, fast rest-to-rest slews of the slender arm of SlewFlexible-v1
+# rotbeam_env/SlewPayload-v1: large, fast rest-to-rest slews of the slender arm of SlewFlexible-v1
 # carrying an unknown tip payload, on the geometrically exact co-rotational beam (docs/environments.md).
 # 3.5 m [0/0] AS4/3501 box, 10 x 30 mm mid-line, 1 mm wall (0.389 kg), 6 elements; the co-rotational
 # energy needs no membrane averaging (its chord stretch is exact).
@@ -8,7 +8,7 @@
 # beam with the same tip body gives 2.284: tests/envs/test_slew_payload.py).
 # The manoeuvre time follows the drawn target: T0 = T0_ratio x 2 sqrt(psi0 / max_accel), T0_ratio in
 # [1.2, 1.8], so the acceleration limit binds (a smooth profile needs pi/2 / T0_ratio^2 of it).
-name: SlewPayload-v0
+name: SlewPayload-v1
 plant:
   file: ../paper.yaml
   set:
@@ -23,6 +23,8 @@ plant:
     - integrator.dt=0.02       # the control interval: bang-bang slews within 1.3 % of the peak of scipy Radau
                                # (0.3 % at mid range); shorter steps fail to solve at large deflection
     - integrator.rtol=1.0e-4
+    - integrator.rebase_angle=0.02  # rebased modes: the hardest slew (6.9 % of L) to 5.7e-3 of its peak
+                                    # of Radau at 20 ms, against 8.9e-3 in the undeformed modes (docs/integrator.md)
     - payload.mass=0.2         # the mean payload [kg]; its inertia follows payload_gyration
 payload_gyration: 0.035        # [m]: J_p = m_p k^2, a solid disc of 50 mm radius (k = r / sqrt(2))
 task: {kind: slew, psi0: 1.25, T0_ratio: 1.5}

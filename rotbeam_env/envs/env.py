@@ -145,9 +145,12 @@ class RotbeamEnv(gym.Env):
       SlewFlexible-v2 drops the averaged membrane: the co-rotational energy has no membrane locking, and
       6 elements are within 1.1e-3 of the peak of 24 (configs/envs/eq38.yaml, slew.yaml, slew_flexible.yaml).
       The v0 and v1 presets pin `model.strain: full`, so they run as before.
-    * SlewPayload-v0: initial version (below; configs/envs/slew_payload.yaml).
+    * SlewPayload-v0: initial version (configs/envs/slew_payload_v0.yaml).
+    * SlewPayload-v1: the same task, the modes rebased on the deformed beam's tangent past 0.02 rad
+      (`integrator.rebase_angle`): the hardest slew (6.9 % of L) is integrated to 5.7e-3 of its peak
+      (Radau) instead of 8.9e-3, and the step no longer fails near 6-7 % of L (below; configs/envs/slew_payload.yaml).
 
-    ## SlewPayload-v0
+    ## SlewPayload-v1
 
     **Description.** Large, fast slews of the SlewFlexible arm (3.5 m, 0.389 kg) carrying a tip payload
     that is drawn at every reset and not observed, on the geometrically exact co-rotational beam
@@ -184,17 +187,16 @@ class RotbeamEnv(gym.Env):
     **Starting State.** At rest at psi = 0; parameters drawn with `self.np_random` or set by
     `reset(options={"params": {"payload.mass": m, "task.psi0": p, "task.T0_ratio": r, ...}})`.
 
-    **Episode End.** Terminated past |v(L)| > 6 % of L (21 cm) or a failed solve (the integrator's
-    end-of-step solve stops converging at 6.3-7.4 % of L on this arm); truncated after
+    **Episode End.** Terminated past |v(L)| > 6 % of L (21 cm) or a failed solve; truncated after
     T0_max + 4.5 s (405 steps), four first-mode periods of the heaviest payload after the longest
     manoeuvre. `info["valid"]`: axial strain <= 1 %, chord-relative rotation <= 0.3 rad.
     `settling_time`: |v(L)| <= 3.5 mm and |psi* - psi| <= 1 mrad; `constraint_violations`: root
     strain above 2.5e-4.
 
-    **Arguments.** `gym.make("rotbeam_env/SlewPayload-v0", config=None, render_mode=None)`, `config`
+    **Arguments.** `gym.make("rotbeam_env/SlewPayload-v1", config=None, render_mode=None)`, `config`
     as above (e.g. `{"observation": {"signals": [..., "tip_accel"]}}`).
 
-    **Version History.** v0: initial version.
+    **Version History.** v0: initial version, in the undeformed modes. v1: rebased modes.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}

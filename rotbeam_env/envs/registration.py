@@ -13,7 +13,8 @@ ENVS = {
     "rotbeam_env/SlewFlexible-v0": "slew_flexible_v0",
     "rotbeam_env/SlewFlexible-v1": "slew_flexible_v1",
     "rotbeam_env/SlewFlexible-v2": "slew_flexible",
-    "rotbeam_env/SlewPayload-v0": "slew_payload",
+    "rotbeam_env/SlewPayload-v0": "slew_payload_v0",
+    "rotbeam_env/SlewPayload-v1": "slew_payload",
 }
 
 

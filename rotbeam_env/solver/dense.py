@@ -82,6 +82,15 @@ class DenseOutput:
     def clear(self) -> None:
         self.cache.clear()
 
+    def refresh_rows(self, idx) -> None:
+        """Recompute the cached weights of samples idx after their modes changed (a rebase; the
+        propagators' rows first: `StepPropagators.refresh_rows`)."""
+        for key, value in self.cache.items():
+            if key and key[0] == "curvature":
+                value[idx] = self._curvature_weights(key[1:], idx)
+            else:
+                value[idx] = self._weights(key, idx)
+
     def at(self, st: Step, tk: float) -> np.ndarray:
         """Probe values at instant tk from the step's exact propagators, (B, n_p)."""
         props = self.props
@@ -104,34 +113,40 @@ class DenseOutput:
         if offsets not in self.cache:
             if len(self.cache) > 16:
                 self.cache.clear()
-            P, vel, k = self.probes.P, self.probes.vel, self.props.k
-            n = P.shape[-1]
-            rows = []
-            for tau in offsets:
-                p = self.props.uniform(float(tau))
-                g = (tau * p.P0 - p.P2) / self.h
-                disp = np.concatenate([p.E00, p.E01, p.P0[..., 0], g[..., 0]], -1)  # (B, 4n)
-                vel_row = np.concatenate([p.E10, p.E11, p.P0[..., 1], g[..., 1]], -1)
-                coef = np.where(vel[None, :, None], vel_row[:, None, :], disp[:, None, :])  # (B, n_p, 4n)
-                coef = coef.reshape(coef.shape[:2] + (4, n))
-                coef[..., :k] = 0.0
-                rows.append(coef.reshape(coef.shape[:2] + (-1,)) * np.tile(P, (1, 1, 4)))
-            self.cache[offsets] = np.concatenate(rows, axis=1)
+            self.cache[offsets] = self._weights(offsets, slice(None))
         return self.cache[offsets]
+
+    def _weights(self, offsets: tuple, rows) -> np.ndarray:
+        P, vel, k = self.probes.P[rows], self.probes.vel, self.props.k
+        n = P.shape[-1]
+        out = []
+        for tau in offsets:
+            p = Propagator(*(a[rows] for a in self.props.uniform(float(tau))))
+            g = (tau * p.P0 - p.P2) / self.h
+            disp = np.concatenate([p.E00, p.E01, p.P0[..., 0], g[..., 0]], -1)  # (B, 4n)
+            vel_row = np.concatenate([p.E10, p.E11, p.P0[..., 1], g[..., 1]], -1)
+            coef = np.where(vel[None, :, None], vel_row[:, None, :], disp[:, None, :])  # (B, n_p, 4n)
+            coef = coef.reshape(coef.shape[:2] + (4, n))
+            coef[..., :k] = 0.0
+            out.append(coef.reshape(coef.shape[:2] + (-1,)) * np.tile(P, (1, 1, 4)))
+        return np.concatenate(out, axis=1)
 
     def curvature_weights(self, offsets: tuple) -> np.ndarray:
         """Probe weights of the step's curvature kappa at the offsets of a uniform step, (B, m n_p, n)."""
         key = ("curvature",) + offsets
         if key not in self.cache:
-            props, vel = self.props, self.probes.vel
-            B = props.B
-            rows = []
-            for tau in offsets:
-                q = props.curvature(props.uniform(float(tau)), np.full(B, tau), np.full(B, self.h))
-                coef = np.where(vel[None, :, None], q[:, None, :, 1], q[:, None, :, 0])  # (B, n_p, n)
-                rows.append(coef * self.probes.P)
-            self.cache[key] = np.concatenate(rows, axis=1)
+            self.cache[key] = self._curvature_weights(offsets, slice(None))
         return self.cache[key]
+
+    def _curvature_weights(self, offsets: tuple, rows) -> np.ndarray:
+        props, vel = self.props, self.probes.vel
+        B = props.B
+        out = []
+        for tau in offsets:
+            q = props.curvature(props.uniform(float(tau)), np.full(B, tau), np.full(B, self.h))[rows]
+            coef = np.where(vel[None, :, None], q[:, None, :, 1], q[:, None, :, 0])  # (B, n_p, n)
+            out.append(coef * self.probes.P[rows])
+        return np.concatenate(out, axis=1)
 
     def low(self, st: Step, offsets: np.ndarray) -> np.ndarray:
         """Probe contributions of the low modes at the offsets (m,) of a uniform step, (m, B, n_p).

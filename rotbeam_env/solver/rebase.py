@@ -15,6 +15,10 @@ eta1 + eta2 Lambda; exactness needs back in rho
 
 where rho_0 is the right side in the undeformed modes (the model's damping stays
 C = eta1 M + eta2 K0: eta2 N xi' is the part of eta2 K0 q' that the new diagonal does not hold).
+N is formed as Lambda - V^T diag(omega_0^2) V, which keeps the model exact to rounding however
+accurately V came out; only the modes that J couples turn (`COUPLED`), so that the rounding of the
+stiff hub-spring modes' omega^2 stays out of the others. rho's past value (the predictor's and the
+stiff modes' quadratic) is rewritten too, from the state at the last step's start.
 A sample is rebased at a step's start when a section rotation has moved by more than `angle` [rad]
 since its last basis; one that never does keeps the undeformed modes, and its numbers are those
 of a run without rebasing. Shapes: B samples, n modes (= n free dofs).

@@ -43,6 +43,23 @@ class StepPropagators:
     def clear(self) -> None:
         self.cache.clear()
 
+    def refresh_rows(self, idx) -> None:
+        """Recompute the cached propagators of samples idx, whose modes changed (a rebase,
+        `solver.rebase`); the other samples' rows stay."""
+        s = self.system
+        rows = {}
+        for key, value in self.cache.items():
+            if not isinstance(key, tuple):  # a step length: the propagators
+                rows[key] = propagate(s.omega[idx], s.c[idx], key)
+                for a, part in zip(value, rows[key]):
+                    a[idx] = part
+        for key, value in self.cache.items():
+            if isinstance(key, tuple):  # ("curvature", tau, h)
+                _, tau, h = key
+                p = rows[tau] if tau in rows else propagate(s.omega[idx], s.c[idx], tau)
+                t, hh = np.full(len(idx), tau), np.full(len(idx), h)
+                value[idx] = masked_curvature(p, s.omega[idx] ** 2, s.c[idx], t, hh)
+
     def uniform(self, tau: float) -> Propagator:
         """Propagators of every sample over tau, cached."""
         if tau not in self.cache:

@@ -170,7 +170,7 @@ class Stepper:
     def rebase(self) -> None:
         """Rebase the samples that are due (`rebase`) at the current state: their coordinates, rho,
         its past value and the low modes' split move to the new modes; the propagators, the chord
-        Jacobians and the probe rows that held the old ones are dropped. A sample whose last step
+        Jacobians and the probe rows that held the old ones are recomputed. A sample whose last step
         was split (a breakpoint, a retry) has no past state to rewrite rho's past value with, and
         its next step starts without one (a constant predictor, rho linear on its stiff modes)."""
         st = self.state
@@ -206,10 +206,10 @@ class Stepper:
         low.shift[sel] = 0.0
         self.invalidate_jacobians(sel)
         self.refresh_probes(sel)
-        self.props.clear()
-        self.dense.clear()
+        self.props.refresh_rows(sel)
+        self.dense.refresh_rows(sel)
         if self._kernel is not None:
-            self._kernel.refresh_modal()
+            self._kernel.refresh_rows(sel)
 
     # -- the hub law ----------------------------------------------------------------------------
     def _hub(self, t, side: str, idx=None):

@@ -1,4 +1,4 @@
-"""The shipped SlewPayload-v0 policy (agents/trained_policies/slew_payload_recurrentppo): loads by name, records its env,
+"""The shipped SlewPayload-v1 policy (agents/trained_policies/slew_payload_recurrentppo): loads by name, records its env,
 and leaves less residual vibration than ZVD on fixed held-out seeds."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from rotbeam_env.policy_registry import resolve_policy  # noqa: E402
 
 NAME = "slew-payload-recurrentppo"
 SHIPPED = Path(__file__).resolve().parents[2] / "agents" / "trained_policies" / "slew_payload_recurrentppo"
-ENV = "rotbeam_env/SlewPayload-v0"
+ENV = "rotbeam_env/SlewPayload-v1"
 
 
 def test_recorded_env_id_matches():

@@ -1,4 +1,4 @@
-"""Training on SlewPayload-v0 from scratch: PPO, RecurrentPPO and a frame-stacked history (tiny runs: they complete,
+"""Training on SlewPayload-v1 from scratch: PPO, RecurrentPPO and a frame-stacked history (tiny runs: they complete,
 save, resume, and the loaded policy acts as the saved model does; needs the rl extra)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ pytest.importorskip("stable_baselines3")
 from agents.train import TrainingError, env_config_of, frame_stack_of, load_hyperparams, train  # noqa: E402
 from agents.trained import load_policy  # noqa: E402
 
-PAYLOAD = "rotbeam_env/SlewPayload-v0"
+PAYLOAD = "rotbeam_env/SlewPayload-v1"
 TINY = {
     "ppo": {"n_envs": 2, "policy": "MlpPolicy", "n_steps": 32, "batch_size": 32, "n_epochs": 1},
     "recurrentppo": {
@@ -35,7 +35,7 @@ def _config(tmp_path, algo, **extra):
 
 
 def _observations(steps: int, n: int = 2):
-    """(steps, n, obs) real observations of SlewPayload-v0 under a constant action."""
+    """(steps, n, obs) real observations of SlewPayload-v1 under a constant action."""
     from agents.sb3 import make_sb3_env
 
     venv = make_sb3_env(PAYLOAD, n, seed=7)
@@ -155,10 +155,17 @@ def _held(model, name):
 
 
 @pytest.mark.parametrize(
-    "algo, file", [("ppo", None), ("sac", None), ("recurrentppo", None), ("ppo", "ppo_residual_lqr.yml")]
+    "algo, file",
+    [
+        ("ppo", None),
+        ("sac", None),
+        ("recurrentppo", None),
+        ("ppo", "ppo_residual_lqr.yml"),
+        ("recurrentppo", "recurrentppo_residual_lqr_settle.yml"),
+    ],
 )
 def test_shipped_payload_hyperparameters_reach_the_trained_model(tmp_path, algo, file):
-    """A one-step run with each shipped SlewPayload-v0 file: the saved model holds every algorithm argument,
+    """A one-step run with each shipped SlewPayload-v1 file: the saved model holds every algorithm argument,
     the policy its policy_kwargs, run.yaml the residual base and the frame stack."""
     from agents.train import CONFIG_DIR, ZOO_KEYS, _algo_class, _parse, residual_spec
 

@@ -1,4 +1,4 @@
-"""rotbeam_env/SlewPayload-v0 and what it added to every environment: the manoeuvre time tied to the
+"""rotbeam_env/SlewPayload-v1 and what it added to every environment: the manoeuvre time tied to the
 slew (task.T0_ratio), the payload drawn per reset and not observed, the selectable sensors, the
 co-rotational validity flag, and the settling-time and strain-violation metrics.
 
@@ -28,7 +28,7 @@ from rotbeam_env.envs.core import METRICS, Core
 from rotbeam_env.fem.modal import modal_system
 from rotbeam_env.simulate import model_from_config, springs
 
-ID = "rotbeam_env/SlewPayload-v0"
+ID = "rotbeam_env/SlewPayload-v1"
 
 
 @pytest.fixture(autouse=True)

@@ -5,7 +5,7 @@ Two independent implementations of the same arithmetic: the numpy one in batched
 the compiled one element by element inside the step kernel. Each comparison fails if either drifts.
 Pieces: the internal force, the consistent tangent and the small-strain record at slopes of 0.5 rad,
 per-sample sections, a rigid and an elastic hub. Runs: Kane's spin-up (Newton on the stiff axial
-coupling), SlewPayload-v0 episodes with a per-sample payload (fixed point and Newton, resets), a
+coupling), SlewPayload-v1 episodes with a per-sample payload (fixed point, Newton, rebased modes, resets), a
 batch shared out over threads, and the validity record.
 """
 
@@ -31,7 +31,7 @@ from rotbeam_env.solver.compiled.jit import AVAILABLE
 
 pytestmark = pytest.mark.skipif(not AVAILABLE, reason="numba is not importable")
 KANE = Path(__file__).resolve().parents[2] / "configs" / "kane.yaml"
-PAYLOAD = "rotbeam_env/SlewPayload-v0"
+PAYLOAD = "rotbeam_env/SlewPayload-v1"  # (rebased modes: the rebases of a vector env with resets, on both paths)
 
 
 def rel_max(x, ref) -> float:
@@ -126,7 +126,7 @@ def test_kane_spin_up_equals_numpy(monkeypatch):
 
 
 def _payload_episodes(num_envs, steps, seed):
-    """A SlewPayload-v0 batch (a payload drawn per sample, so a per-sample model), stepped under
+    """A SlewPayload-v1 batch (a payload drawn per sample, so a per-sample model), stepped under
     random actions with its resets; the observations, the final dofs and the episodes' metrics."""
     envs = gym.make_vec(PAYLOAD, num_envs=num_envs, vectorization_mode="vector_entry_point")
     obs, _ = envs.reset(seed=seed)
@@ -139,13 +139,14 @@ def _payload_episodes(num_envs, steps, seed):
     stats = plant.stepper.stats
     records = {k: getattr(stats, k).copy() for k in ("max_strain", "max_local_rotation")}
     records["newton_samples"] = stats.newton_samples
+    records["rebases"] = plant.stepper.rebasing.count
     q, metrics, compiled = plant.q(), envs.unwrapped.metrics(), plant.stepper.compiled
     envs.close()
     return np.array(out), q, metrics, compiled, records
 
 
 def test_slew_payload_batch_equals_numpy(monkeypatch):
-    """Eight SlewPayload-v0 episodes of 150 steps (3 s: the slews' large deflections), stepped in
+    """Eight SlewPayload-v1 episodes of 150 steps (3 s: the slews' large deflections), stepped in
     shards on the threads, on both paths: observations, dofs and metrics."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -168,6 +169,7 @@ def test_slew_payload_batch_equals_numpy(monkeypatch):
         assert r_ref[k].min() > 0, k
         np.testing.assert_allclose(r_new[k], r_ref[k], rtol=1e-9, err_msg=k)
     assert r_ref["newton_samples"] > 0 and r_new["newton_samples"] == r_ref["newton_samples"]
+    assert r_ref["rebases"] > 0 and r_new["rebases"] == r_ref["rebases"]
 
 
 def test_slew_payload_shared_out_equals_serial_bit_for_bit(monkeypatch):

@@ -11,25 +11,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
 from rotbeam_env import simulate
 from rotbeam_env.config import ConfigError, load_config
+from rotbeam_env.envs.config import ENV_CONFIG_DIR
 from rotbeam_env.fem.model import nonlinear_energy, stiffness
 from rotbeam_env.laws import make_law
 from rotbeam_env.reference import radau, static_tip_deflection
 from rotbeam_env.solver.compiled.jit import AVAILABLE
 from rotbeam_env.solver.stepper import Stepper, modal_system
 
-#: The slender arm of SlewPayload-v0 without its payload (3.5 m, 6 elements, co-rotational energy)
+#: The slender arm of SlewPayload-v1 without its payload (3.5 m, 6 elements, co-rotational energy):
+#: its preset's plant overrides but the integrator's and the payload's
 ARM = [
-    "beam.length=3.5",
-    "beam.hub_radius=0.35",
-    "beam.elements=6",
-    "model.strain=corotational",
-    "section.width=0.01",
-    "section.height=0.03",
-    "section.wall=0.001",
-    "section.layup=[0, 0]",
+    k
+    for k in yaml.safe_load((ENV_CONFIG_DIR / "slew_payload.yaml").read_text(encoding="utf-8"))["plant"]["set"]
+    if not k.startswith(("integrator.", "payload."))
 ]
 ANGLE = 0.005  # [rad]
 

@@ -1,7 +1,7 @@
 algo: recurrentppo
-env: rotbeam_env/SlewPayload-v0
+env: rotbeam_env/SlewPayload-v1
 seed: 0
-timesteps: 300000
+timesteps: 150000
 n_envs: 16
 hyperparams:
   n_envs: 16
@@ -65,6 +65,7 @@ env_config:
       dt: 0.02
       rtol: 0.0001
       max_iter: 8
+      rebase_angle: 0.02
     payload:
       mass: 0.2
       inertia: 0.00024500000000000005
@@ -151,4 +152,4 @@ versions:
   stable_baselines3: 2.9.2
   sb3_contrib: 2.9.2
   gymnasium: 1.4.0
-  git_commit: 536b6313c5116a6429988e208311fec042523707
+  git_commit: e4e58aca25409cdc9f4e2ae42606c3fd434c03c5

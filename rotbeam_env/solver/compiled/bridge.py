@@ -22,6 +22,7 @@ from rotbeam_env.solver.compiled import model as kernels_model
 from rotbeam_env.solver.compiled import step as kernels
 from rotbeam_env.solver.compiled.strain import sparse_strain_map
 from rotbeam_env.solver.dense import DenseOutput, Step
+from rotbeam_env.solver.propagator import Propagator
 from rotbeam_env.solver.state import Stats, StepperState
 from rotbeam_env.solver.step_propagators import StepPropagators, masked_curvature
 
@@ -99,12 +100,19 @@ class CompiledStepper:
             _contiguous_state(state)
         return self.constants
 
-    def refresh_modal(self) -> None:
-        """Re-pack the modal group and forget the propagators (the modal rows changed, the model
-        did not: a rebase, `solver.rebase`)."""
+    def refresh_rows(self, idx) -> None:
+        """Samples idx have new modes, the model is the same (a rebase, `solver.rebase`): the modal
+        group re-packed, and their rows of the cached propagators recomputed (from the numpy
+        propagators, whose rows are refreshed first: `StepPropagators.refresh_rows`)."""
         if self.constants is not None:
             self.constants["modal"] = self._modal_group()
-        self.cache.clear()
+        s = self.system
+        for tau, (E, P0, P2, q) in self.cache.items():
+            p = Propagator(*(a[idx] for a in self.props.uniform(tau)))
+            E[idx] = np.stack([p.E00, p.E01, p.E10, p.E11], axis=1)
+            P0[idx], P2[idx] = p.P0, p.P2
+            t = np.full(len(idx), tau)
+            q[idx] = masked_curvature(p, s.omega[idx] ** 2, s.c[idx], t, t)
 
     def _modal_group(self) -> tuple:
         s = self.system
@@ -130,8 +138,8 @@ class CompiledStepper:
             E = np.stack([np.broadcast_to(a, (B, n)) for a in (p.E00, p.E01, p.E10, p.E11)], axis=1)
             hit = self.cache[tau] = (
                 contiguous(E),
-                contiguous(np.broadcast_to(p.P0, (B, n, 2))),
-                contiguous(np.broadcast_to(p.P2, (B, n, 2))),
+                np.array(np.broadcast_to(p.P0, (B, n, 2)), dtype=float),  # (own copies: `refresh_rows` writes them)
+                np.array(np.broadcast_to(p.P2, (B, n, 2)), dtype=float),
                 contiguous(q),
             )
         return hit
