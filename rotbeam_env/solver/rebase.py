@@ -52,6 +52,7 @@ class Rebasing:
         self.on = np.zeros(B, bool)  # N is nonzero
         self.rows = np.flatnonzero(model.free % assembly.DOFS_PER_NODE == assembly.THETA)
         self.theta_b = np.zeros((B, self.rows.size))
+        self.Phi_theta = np.ascontiguousarray(system.Phi[:, self.rows])  # the rotations' rows of the modes
         self.count = 0  # rebases so far, all samples
         self.last_start = None  # (t, eta, eta') at the start of the last step (`Stepper.advance`)
 
@@ -63,11 +64,12 @@ class Rebasing:
         self.N[idx] = 0.0
         self.on[idx] = False
         self.theta_b[idx] = 0.0
+        self.Phi_theta[idx] = system.Phi[:, self.rows]
 
-    def due(self, system: ModalSystem, eta: np.ndarray, active: np.ndarray) -> np.ndarray:
+    def due(self, eta: np.ndarray, active: np.ndarray) -> np.ndarray:
         """The active samples (B,) bool whose section rotations moved by more than `angle` since
         their last basis; their indices."""
-        theta = matvec(system.Phi[:, self.rows], eta)
+        theta = matvec(self.Phi_theta, eta)
         return np.flatnonzero(active & (np.abs(theta - self.theta_b).max(-1, initial=0.0) > self.angle))
 
     def linear(self, idx, eta: np.ndarray, deta: np.ndarray) -> np.ndarray:
@@ -126,6 +128,7 @@ class Rebasing:
         system.fA[sel] = matvec(Vt, b.fA[sel])
         system.fT[sel] = matvec(Vt, b.fT[sel])
         self.V[sel], self.N[sel], self.on[sel] = V, N, True
+        self.Phi_theta[sel] = system.Phi[sel][:, self.rows]
         self.theta_b[sel] = q[ok][:, self.rows]
         self.count += sel.size
         keep = ~ok[:, None]

@@ -174,7 +174,7 @@ class Stepper:
         was split (a breakpoint, a retry) has no past state to rewrite rho's past value with, and
         its next step starts without one (a constant predictor, rho linear on its stiff modes)."""
         st = self.state
-        idx = self.rebasing.due(self.system, self.eta, ~st.records.failed)
+        idx = self.rebasing.due(self.eta, ~st.records.failed)
         if not idx.size:
             return
         self._apply_jump()
