@@ -167,7 +167,7 @@ def _held(model, name):
 def test_shipped_payload_hyperparameters_reach_the_trained_model(tmp_path, algo, file):
     """A one-step run with each shipped SlewPayload-v1 file: the saved model holds every algorithm argument,
     the policy its policy_kwargs, run.yaml the residual base and the frame stack."""
-    from agents.train import CONFIG_DIR, ZOO_KEYS, _algo_class, _parse, residual_spec
+    from agents.train import CONFIG_DIR, OWN_KEYS, ZOO_KEYS, _algo_class, _parse, residual_spec
 
     path = CONFIG_DIR / file if file else None
     hp = load_hyperparams(algo, PAYLOAD, path)
@@ -185,12 +185,14 @@ def test_shipped_payload_hyperparameters_reach_the_trained_model(tmp_path, algo,
         progress=False,
     )
     model = _algo_class(algo).load(str(out / "model.zip"), device="cpu")
-    for k, v in ((k, v) for k, v in hp.items() if k not in ZOO_KEYS):
+    for k, v in ((k, v) for k, v in hp.items() if k not in ZOO_KEYS + OWN_KEYS):
         assert _held(model, k) == pytest.approx(v), (k, _held(model, k), v)
     for k, v in _parse(hp.get("policy_kwargs", "dict()")).items():
         assert model.policy_kwargs[k] == v, k
     run = yaml.safe_load((out / "run.yaml").read_text())
     assert run["residual"] == residual_spec(hp) and run["frame_stack"] == frame_stack_of(hp)
+    for k in OWN_KEYS:  # this project's keys act on the training env, and run.yaml records them
+        assert run["hyperparams"].get(k) == hp.get(k), k
     d = load_policy(out, env_config_of(PAYLOAD, hp)).model.observation_space.shape[0]
     assert d == frame_stack_of(hp) * 7  # the 7 measured signals of configs/envs/slew_payload.yaml, stacked
 

@@ -28,7 +28,7 @@ KANE = Path(__file__).resolve().parents[2] / "configs" / "kane.yaml"
 
 
 # ------------------------------------------------------------------------------------ invariants of motion
-def _stepper_at(config, omega_hub, tip, h=1e-2):
+def _stepper_at(config, omega_hub, tip, h=1e-2, rebase_angle=None):
     """Stepper (numpy path) at constant hub speed, started from mode 1 at tip deflection `tip` [m] with every
     other mode at its (non-linear) quasi-static equilibrium, found by Newton; zero velocities.
 
@@ -42,6 +42,7 @@ def _stepper_at(config, omega_hub, tip, h=1e-2):
         h=h,
         probes=simulate.probes(model),
         kernel="numpy",
+        rebase_angle=rebase_angle,
     )
     Phi, omega = system.Phi[0], system.omega[0]
     eta = np.zeros((1, model.n))
@@ -85,9 +86,9 @@ def test_stepper_conserves_energy_and_jacobi_integral_at_large_motion(omega_hub)
     """Kane's beam undamped (6 elements), tip vibrating at 3 % of L (three times the moderate model's
     validated range; chord slopes to 0.05 rad), 10 ms steps, 3 s: H constant to 3e-3 of its largest term.
 
-    (Measured 1.4e-3 at 10 ms and 8.5e-4 at 5 ms. Beyond about 5 % of L, undamped, the exponential
-    integrator's unresolved stiff modes alias into bending and it fails, with either energy: Radau
-    covers that range, test_radau_conserves_jacobi_integral_at_ten_percent_of_the_length.)"""
+    (Measured 1.4e-3 at 10 ms and 8.5e-4 at 5 ms. Beyond about 5 % of L, undamped, the step in the
+    undeformed modes fails, with either energy; rebased modes carry it to 10 % of L, and Radau covers
+    that range too: the two tests below.)"""
     config = load_config(KANE, ["beam.elements=6", "damping.zeta=[0, 0]", "model.strain=corotational"])
     model, system, st = _stepper_at(config, omega_hub, 0.3)
     Phi = system.Phi[0]
@@ -100,6 +101,30 @@ def test_stepper_conserves_energy_and_jacobi_integral_at_large_motion(omega_hub)
     assert not st.failed.any()
     assert terms[:, 0].max() > 0.3 * np.abs(terms).max()  # a genuine exchange of kinetic and potential energy
     assert np.abs(H - H[0]).max() / np.abs(terms).max() < 3e-3
+
+
+@pytest.mark.parametrize("omega_hub", [0.0, 3.0], ids=["free_vibration", "constant_hub_speed"])
+def test_rebased_stepper_keeps_the_jacobi_integral_at_ten_percent_of_the_length(omega_hub):
+    """As above with the tip at 10 % of L, 10 ms steps, 3 s: in the undeformed modes the step fails; with the
+    modes rebased past 0.02 rad (solver.rebase) H stays constant to 2e-2 of its largest term (measured 6.5e-3
+    and 1.2e-2; at 5 ms steps the stale bases between rebases let it drift to 3e-2: docs/integrator.md)."""
+    config = load_config(KANE, ["beam.elements=6", "damping.zeta=[0, 0]", "model.strain=corotational"])
+    drift = {}
+    for angle in (None, 0.02):
+        model, system, st = _stepper_at(config, omega_hub, 1.0, rebase_angle=angle)
+        terms = [_jacobi_terms(model, config, st.eta @ system.Phi[0].T, st.deta @ system.Phi[0].T, omega_hub)[0]]
+        for t in 0.05 * np.arange(1, 61):
+            st.advance(t)
+            Phi = st.system.Phi[0]
+            terms.append(_jacobi_terms(model, config, st.eta @ Phi.T, st.deta @ Phi.T, omega_hub)[0])
+        terms = np.array(terms)
+        H = terms.sum(-1)
+        drift[angle] = np.inf if st.failed.any() else np.abs(H - H[0]).max() / np.abs(terms).max()
+        if angle is not None:
+            assert st.rebasing.count > 10
+            assert terms[:, 0].max() > 0.3 * np.abs(terms).max()
+    assert drift[None] == np.inf
+    assert drift[0.02] < 2e-2
 
 
 def test_radau_conserves_jacobi_integral_at_ten_percent_of_the_length():
