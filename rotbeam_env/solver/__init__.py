@@ -1,8 +1,9 @@
 """Time integration of Eq. 28: the exponential modal integrator (`stepper.Stepper`), batched over
 samples, and its pieces: the state by group (`state`), rho and its Jacobian (`rho`), exact
 propagators (`propagator`, `step_propagators`), one numpy step (`substep`), chord Newton
-(`newton`), dense output (`dense`), retry in halves (`retry`), validity tracking (`tracking`) and
-the replacement of samples (`samples`).
+(`newton`), dense output (`dense`), retry in halves (`retry`), validity tracking (`tracking`), the
+modes rebased on a deformed state's tangent for large deflection (`rebase`) and the replacement of
+samples (`samples`).
 
 This package is the numpy reference; `solver.compiled` holds the numba step that runs the same
 arithmetic on the same state objects. `backend` is the one numpy module that reaches it: it makes
