@@ -131,6 +131,18 @@ class Law(abc.ABC):
         """Time [s] after which the hub is at rest, shape (B,); inf if it keeps turning."""
 
 
+def bang_bang(t: np.ndarray, A, T, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(psi, psi', psi'') of psi'' = +A on [0, T/2), -A on [T/2, T), 0 after, at times t: sums of
+    one-sided ramps, psi'' = A [H(t) - 2 H(t - T/2) + H(t - T)] integrated twice, t held at T after."""
+    h = 0.5 * T
+    tc = np.clip(t, 0.0, T)
+    r = np.maximum(tc - h, 0.0)
+    psi = 0.5 * A * (tc**2 - 2.0 * r**2)
+    psi_dot = A * (tc - 2.0 * r)
+    steps = reached(t, 0.0, side) * 1.0 - 2.0 * reached(t, h, side) + reached(t, T, side)
+    return psi, psi_dot, A * steps
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class StepAcceleration(Law):
     """Eq. 38: psi_ddot = +A on [0, 2), -A on [2, 4), 0 after (psi_dot is the angular velocity); psi(4) = 4A."""
@@ -141,13 +153,7 @@ class StepAcceleration(Law):
     A: np.ndarray  # acceleration magnitude [rad/s^2], (B,)
 
     def _evaluate(self, t, side):
-        # Sums of one-sided ramps: psi_ddot = A [H(t) - 2 H(t-2) + H(t-4)], integrated twice, t held at 4 after.
-        tc = np.clip(t, 0.0, 4.0)
-        r2 = np.maximum(tc - 2.0, 0.0)
-        psi = 0.5 * self.A * (tc**2 - 2.0 * r2**2)
-        psi_dot = self.A * (tc - 2.0 * r2)
-        steps = reached(t, 0.0, side) * 1.0 - 2.0 * reached(t, 2.0, side) + reached(t, 4.0, side)
-        return psi, psi_dot, self.A * steps
+        return bang_bang(t, self.A, 4.0, side)
 
     def breakpoints(self):
         return np.tile([2.0, 4.0], (self.batch_size, 1))
@@ -196,13 +202,7 @@ class BangBang(Law):
     T: np.ndarray  # manoeuvre time [s], (B,)
 
     def _evaluate(self, t, side):
-        A, h = 4.0 * self.psi0 / self.T**2, 0.5 * self.T
-        tc = np.clip(t, 0.0, self.T)
-        r = np.maximum(tc - h, 0.0)
-        psi = 0.5 * A * (tc**2 - 2.0 * r**2)
-        psi_dot = A * (tc - 2.0 * r)
-        steps = reached(t, 0.0, side) * 1.0 - 2.0 * reached(t, h, side) + reached(t, self.T, side)
-        return psi, psi_dot, A * steps
+        return bang_bang(t, 4.0 * self.psi0 / self.T**2, self.T, side)
 
     def breakpoints(self):
         return np.stack([0.5 * self.T, self.T], -1)
