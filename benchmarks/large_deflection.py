@@ -23,19 +23,20 @@ import yaml
 
 from rotbeam_env import simulate
 from rotbeam_env.config import load_config
-from rotbeam_env.envs.config import ENV_CONFIG_DIR
+from rotbeam_env.envs.config import ENV_CONFIG_DIR, load_env_config
 from rotbeam_env.fem.modal import modal_system
 from rotbeam_env.laws import make_law
 from rotbeam_env.reference import radau, static_tip_deflection
 from rotbeam_env.solver.stepper import Stepper
 
-#: The plant of configs/envs/slew_payload.yaml without its payload: its plant overrides but the
-#: integrator's and the payload's, and the end-of-step solve to 1e-6
-ARM = [
+#: The plant overrides of configs/envs/slew_payload.yaml but the integrator's and the payload's
+PLANT = [
     k
     for k in yaml.safe_load((ENV_CONFIG_DIR / "slew_payload.yaml").read_text(encoding="utf-8"))["plant"]["set"]
     if not k.startswith(("integrator.", "payload."))
-] + ["integrator.rtol=1.0e-6"]
+]
+#: Its arm without a payload, the end-of-step solve to 1e-6
+ARM = PLANT + ["integrator.rtol=1.0e-6"]
 T_END, DT_OUT = 4.0, 0.02
 
 
@@ -62,12 +63,15 @@ def release(config, q0: np.ndarray, h: float, t: np.ndarray, rebase_angle=None) 
 
 
 def slew_table(angles, steps, payload: float = 0.4, psi0: float = 2.0, ratio: float = 1.2) -> None:
-    """The bang-bang slew of SlewPayload-v0's hardest corner: payload `payload` [kg] (J_p = m_p k^2,
-    k = 0.035 m), `psi0` [rad] in `ratio` times the minimum time at 2 rad/s^2, 2 s of settling after;
-    max |tip_v - ref| / max |ref| against Radau (rtol 1e-8), at the env's end-of-step tolerance (1e-4)."""
-    T = ratio * 2.0 * np.sqrt(psi0 / 2.0)
+    """The bang-bang slew of SlewPayload's hardest corner: payload `payload` [kg] (J_p = m_p k^2, k the
+    env's payload_gyration), `psi0` [rad] in `ratio` times the minimum time at the env's acceleration
+    limit, 2 s of settling after; max |tip_v - ref| / max |ref| against Radau (rtol 1e-8), at the env's
+    end-of-step tolerance (1e-4)."""
+    env = load_env_config("slew_payload")
+    T = ratio * 2.0 * np.sqrt(psi0 / env.control.max_accel)
     law = make_law("bangbang", psi0=psi0, T=T)
-    base = ARM[:-1] + [f"payload.mass={payload}", f"payload.inertia={payload * 0.035**2}", "integrator.rtol=1e-4"]
+    k = env.payload_gyration
+    base = PLANT + [f"payload.mass={payload}", f"payload.inertia={payload * k**2}", "integrator.rtol=1e-4"]
     t_end, dt = T + 2.0, 0.01
     t = dt * np.arange(1, round(t_end / dt) + 1)
     ref = radau(load_config(overrides=base), law, t_end, t, rtol=1e-8)["tip_v"]
